@@ -1,0 +1,14 @@
+//! The UAV's forward camera.
+
+mod frame;
+
+pub use frame::Frame;
+
+use crate::flight::FlightState;
+use crate::world::World;
+
+/// Anything that turns the UAV's pose into a camera frame.
+pub trait Sensor {
+    /// Renders what the camera sees from `state`.
+    fn observe(&mut self, world: &World, state: &FlightState) -> Frame;
+}

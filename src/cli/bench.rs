@@ -1,0 +1,99 @@
+//! `rivernav bench …`: measured figures for the closing notes (run in release mode).
+
+use std::time::Instant;
+
+use clap::{Args, Subcommand};
+use rivernav::episode::{Episode, EpisodeConfig, OnFailure};
+use rivernav::pilot::{Pilot, PilotProfile};
+use rivernav::policy::Straight;
+use rivernav::world::{TRAINING_MAPS, World, resolve};
+use serde_json::json;
+
+/// Benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Control steps per second of the simulation core on one thread.
+    Sim(SimArgs),
+}
+
+/// Flags of `bench sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Control steps to time per case without a pilot.
+    #[arg(long, default_value_t = 2_000_000)]
+    steps: u64,
+    /// Control steps to time with the expert planner.
+    #[arg(long, default_value_t = 100_000)]
+    expert_steps: u64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs a benchmark.
+pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
+    match cmd {
+        BenchCommand::Sim(a) => sim(a),
+    }
+}
+
+/// Steps episodes over the training maps until `steps` steps have run; returns steps/s.
+fn time_steps(worlds: &[World], steps: u64, expert: bool) -> f64 {
+    let mut done = 0u64;
+    let mut seed = 0;
+    let started = Instant::now();
+    while done < steps {
+        for world in worlds {
+            let config = EpisodeConfig {
+                seed,
+                on_failure: OnFailure::Respawn,
+                ..Default::default()
+            };
+            let mut e = Episode::new(world, config);
+            e = if expert {
+                e.with_pilot(Pilot::new(PilotProfile::expert(), seed))
+            } else {
+                e.with_agent(Box::new(Straight { yaw_rate_dps: 0.0 }))
+            };
+            while e.step().is_some() {
+                done += 1;
+                if done >= steps {
+                    break;
+                }
+            }
+            seed += 1;
+        }
+    }
+    done as f64 / started.elapsed().as_secs_f64()
+}
+
+fn sim(args: &SimArgs) -> anyhow::Result<()> {
+    let worlds: Vec<World> = TRAINING_MAPS
+        .iter()
+        .map(|m| resolve(m).map(|s| World::generate(&s)))
+        .collect::<Result<_, _>>()?;
+    let gen_start = Instant::now();
+    let _ = World::generate(&resolve("map5")?);
+    let gen_ms = gen_start.elapsed().as_secs_f64() * 1e3;
+    let flight = time_steps(&worlds, args.steps, false);
+    let expert = time_steps(&worlds, args.expert_steps, true);
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "threads": 1,
+                "cases": {
+                    "flight_and_checks": {"steps_per_s": flight, "steps": args.steps},
+                    "expert_pilot": {"steps_per_s": expert, "steps": args.expert_steps},
+                },
+                "world_generation_ms": gen_ms,
+            })
+        );
+    } else {
+        println!("bench sim (one thread, map1–map6, 10 Hz control, 50 Hz integration)");
+        println!("  flight + failure checks  {flight:>12.0} steps/s");
+        println!("  with the expert planner  {expert:>12.0} steps/s");
+        println!("  world generation (map5)  {gen_ms:>12.1} ms");
+    }
+    Ok(())
+}

@@ -1,0 +1,19 @@
+//! rivernav: vision-based UAV navigation in riverine worlds, after "Vision-Based 2D
+//! Navigation of UAVs in Riverine Environments with Imitation Learning".
+//!
+//! Data flows one way: `world` → `camera` → `policy` (the controller) → `flight` →
+//! `episode` (the step loop) → `record` (Rerun). The core (`world`, `flight`, `failure`,
+//! `pilot`) knows nothing of rendering, learning, rerun or the command line.
+#![warn(missing_docs)]
+
+pub mod camera;
+pub mod episode;
+pub mod failure;
+pub mod flight;
+pub mod pilot;
+pub mod policy;
+pub mod record;
+pub mod world;
+
+/// The crate version, written into every recording and model file.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

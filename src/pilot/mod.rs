@@ -1,0 +1,69 @@
+//! Simulated pilots: the expert planner, skill profiles (the paper's Table 2), and the
+//! takeover and hand-back rules of intervention-based DAgger.
+
+mod planner;
+mod profile;
+mod rollout;
+mod takeover;
+
+pub use planner::{PlannerParams, plan, wrap_angle};
+pub use profile::{Level, PilotProfile, TABLE2_LEVELS, UnknownPilot};
+pub use rollout::{Prediction, ROLLOUT_DT_S, predict};
+pub use takeover::{Control, HandbackRule, Supervision, TakeoverRule, Transition, unsafe_command};
+
+use std::collections::VecDeque;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::flight::{FlightParams, FlightState, gaussian};
+use crate::world::World;
+
+/// A simulated pilot: the planner's choice, delayed by the reaction time, smoothed and noisy.
+#[derive(Debug, Clone)]
+pub struct Pilot {
+    /// Skills.
+    pub profile: PilotProfile,
+    /// Planner settings.
+    pub planner: PlannerParams,
+    pending: VecDeque<f32>,
+    command_dps: f32,
+    rng: ChaCha8Rng,
+}
+
+impl Pilot {
+    /// A pilot with `profile`; `seed` varies its noise between flights.
+    pub fn new(profile: PilotProfile, seed: u64) -> Self {
+        let rng =
+            ChaCha8Rng::seed_from_u64(profile.seed ^ seed.wrapping_mul(0x2545_f491_4f6c_dd1d));
+        Self {
+            profile,
+            planner: PlannerParams::default(),
+            pending: VecDeque::new(),
+            command_dps: 0.0,
+            rng,
+        }
+    }
+
+    /// The pilot's yaw-rate command for this control step, deg/s.
+    pub fn command(&mut self, world: &World, state: &FlightState, flight: &FlightParams) -> f32 {
+        let wanted = plan(world, state, self.command_dps, &self.planner, flight);
+        // Reaction delay: act on what was decided `delay` ago.
+        let delay_steps = (self.profile.reaction_delay_s / flight.control_dt_s).round() as usize;
+        self.pending.push_back(wanted);
+        let decided = if self.pending.len() > delay_steps {
+            self.pending.pop_front().unwrap_or(wanted)
+        } else {
+            self.command_dps
+        };
+        let noise = self.profile.command_noise_dps * gaussian(&mut self.rng);
+        self.command_dps += self.profile.responsiveness * (decided - self.command_dps);
+        flight.clamp_command(self.command_dps + noise)
+    }
+
+    /// Forgets pending decisions (after a respawn).
+    pub fn reset(&mut self) {
+        self.pending.clear();
+        self.command_dps = 0.0;
+    }
+}

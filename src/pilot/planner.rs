@@ -1,0 +1,89 @@
+//! The expert planner: a pilot with privileged knowledge of the map. Each control step it
+//! rolls a fan of constant yaw-rate arcs forward and flies the safest one that follows the
+//! river's free corridor.
+
+use serde::{Deserialize, Serialize};
+
+use super::rollout::predict;
+use crate::flight::{FlightParams, FlightState};
+use crate::world::World;
+
+/// Planner weights and horizon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerParams {
+    /// Look-ahead of each arc, s (default: 3.0).
+    pub horizon_s: f32,
+    /// Extra radius kept from obstacles when scoring arcs, m (default: 0.6).
+    pub safety_margin_m: f32,
+    /// Candidate yaw rates, deg/s (default: 13 rates from −45 to 45).
+    pub candidates_dps: Vec<f32>,
+    /// Weight on the end point's squared distance from the corridor middle, per m² (default: 0.6).
+    pub lateral_weight: f32,
+    /// Weight on the end heading's squared error from the river's heading, per rad² (default: 30).
+    pub heading_weight: f32,
+    /// Weight on the squared change of command, per (deg/s)² (default: 0.002).
+    pub smooth_weight: f32,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        Self {
+            horizon_s: 3.0,
+            safety_margin_m: 0.6,
+            candidates_dps: vec![
+                -45.0, -35.0, -25.0, -16.0, -9.0, -4.0, 0.0, 4.0, 9.0, 16.0, 25.0, 35.0, 45.0,
+            ],
+            lateral_weight: 0.6,
+            heading_weight: 30.0,
+            smooth_weight: 0.002,
+        }
+    }
+}
+
+/// Chooses the best candidate yaw rate from `state`, deg/s; `previous_dps` is the last command.
+pub fn plan(
+    world: &World,
+    state: &FlightState,
+    previous_dps: f32,
+    params: &PlannerParams,
+    flight: &FlightParams,
+) -> f32 {
+    let mut best = (f32::INFINITY, 0.0);
+    for &c in &params.candidates_dps {
+        let c = flight.clamp_command(c);
+        let p = predict(
+            world,
+            state,
+            c,
+            params.horizon_s,
+            params.safety_margin_m,
+            flight,
+        );
+        let mut cost = 0.0;
+        if let Some(t) = p.contact_s {
+            // The sooner an arc touches something, the worse; any touch outweighs tracking.
+            cost += 1000.0 * (params.horizon_s - t + 1.0);
+        }
+        let s_end = p.end.progress_m;
+        let lateral_err = p.end_lateral_m - world.river.corridor_offset_at(s_end);
+        let heading_err = wrap_angle(p.end.heading_rad - world.river.heading_at(s_end));
+        cost += params.lateral_weight * lateral_err * lateral_err
+            + params.heading_weight * heading_err * heading_err
+            + params.smooth_weight * (c - previous_dps).powi(2);
+        if cost < best.0 {
+            best = (cost, c);
+        }
+    }
+    best.1
+}
+
+/// Wraps an angle to (−π, π].
+pub fn wrap_angle(a: f32) -> f32 {
+    let tau = std::f32::consts::TAU;
+    let w = (a + std::f32::consts::PI).rem_euclid(tau) - std::f32::consts::PI;
+    if w <= -std::f32::consts::PI {
+        w + tau
+    } else {
+        w
+    }
+}

@@ -1,0 +1,85 @@
+//! Output files that appear under their name only when complete: data goes to
+//! `NAME.partial` first and is renamed on commit. A killed run leaves `NAME.partial`
+//! (readable up to its last flush), never a file that looks complete.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+/// An output file being written.
+#[derive(Debug)]
+pub struct PendingFile {
+    path: PathBuf,
+    partial: PathBuf,
+    committed: bool,
+}
+
+/// An output path that cannot be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write '{}': {reason}", path.display())]
+pub struct OutputError {
+    /// The path asked for.
+    pub path: PathBuf,
+    /// Why not.
+    pub reason: String,
+}
+
+impl PendingFile {
+    /// Checks that `path` can be written (by creating its `.partial` sibling).
+    pub fn create(path: &Path) -> Result<Self, OutputError> {
+        let err = |reason: String| OutputError {
+            path: path.to_path_buf(),
+            reason,
+        };
+        if path.is_dir() {
+            return Err(err("it is a directory".into()));
+        }
+        let parent = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !parent.is_dir() {
+            return Err(err(format!("folder '{}' does not exist", parent.display())));
+        }
+        let mut name = path
+            .file_name()
+            .ok_or_else(|| err("no file name".into()))?
+            .to_os_string();
+        name.push(".partial");
+        let partial = parent.join(name);
+        fs::File::create(&partial).map_err(|e| err(e.to_string()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            partial,
+            committed: false,
+        })
+    }
+
+    /// Where the data is being written now.
+    pub fn partial_path(&self) -> &Path {
+        &self.partial
+    }
+
+    /// The final path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Moves the finished file to its final name.
+    pub fn commit(mut self) -> Result<PathBuf, OutputError> {
+        fs::rename(&self.partial, &self.path).map_err(|e| OutputError {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        })?;
+        self.committed = true;
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for PendingFile {
+    /// An uncommitted file is removed when the run ends with an error it handled.
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = fs::remove_file(&self.partial);
+        }
+    }
+}

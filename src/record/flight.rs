@@ -1,0 +1,248 @@
+//! One flight into a recording: trajectory, UAV, yaw rates, signals, events and metadata
+//! under `flights/<id>/`. Rows are buffered and written in bulk (`send_columns`) every
+//! second of sim time, so a killed run keeps all but its last second.
+
+use rerun::{
+    LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TextDocument, TextLog,
+    TimeColumn,
+};
+use serde::Serialize;
+
+use super::RecordError;
+use super::colors;
+use super::map::map_xy;
+use super::schema::{self, flight_entity};
+use crate::camera::Frame;
+use crate::episode::{Event, StepRecord, Summary};
+use crate::pilot::Control;
+
+/// Rows buffered before a bulk write (10 steps = 1 s of sim time at 10 Hz).
+const FLUSH_ROWS: usize = 10;
+
+/// A time series being buffered.
+#[derive(Default)]
+struct Series {
+    times: Vec<f64>,
+    steps: Vec<i64>,
+    values: Vec<f64>,
+}
+
+impl Series {
+    fn push(&mut self, t: f32, step: u64, v: f32) {
+        self.times.push(t as f64);
+        self.steps.push(step as i64);
+        self.values.push(v as f64);
+    }
+
+    fn flush(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecordError> {
+        if self.times.is_empty() {
+            return Ok(());
+        }
+        rec.send_columns(
+            path,
+            [
+                TimeColumn::new_duration_secs(schema::TIMELINE_SIM, self.times.drain(..)),
+                TimeColumn::new_sequence(schema::TIMELINE_STEP, self.steps.drain(..)),
+            ],
+            Scalars::new(self.values.drain(..)).columns_of_unit_batches()?,
+        )?;
+        Ok(())
+    }
+}
+
+/// Records one flight into an open recording.
+pub struct FlightRecorder<'r> {
+    rec: &'r RecordingStream,
+    id: String,
+    series: Vec<(String, Series)>,
+    uav: (Vec<f64>, Vec<i64>, Vec<[f32; 2]>, Vec<[u8; 3]>),
+    spans: Vec<(Control, Vec<[f32; 2]>)>,
+    rows: usize,
+}
+
+impl<'r> FlightRecorder<'r> {
+    /// Starts flight `id`, logging its metadata (any serialisable description) and series styles.
+    pub fn new(
+        rec: &'r RecordingStream,
+        id: &str,
+        meta: &impl Serialize,
+    ) -> Result<Self, RecordError> {
+        let e = |leaf| flight_entity(id, leaf);
+        let json =
+            serde_json::to_string_pretty(meta).map_err(|err| RecordError::Meta(err.to_string()))?;
+        rec.log_static(
+            e(schema::META),
+            &TextDocument::new(format!("# Flight `{id}`\n\n```json\n{json}\n```\n"))
+                .with_media_type(rerun::MediaType::markdown()),
+        )?;
+        let styles: [(&str, &str, [u8; 3]); 6] = [
+            (schema::YAW_AGENT, "agent (deg/s)", colors::AGENT),
+            (schema::YAW_PILOT, "pilot (deg/s)", colors::PILOT),
+            (schema::YAW_EXECUTED, "executed (deg/s)", colors::EXECUTED),
+            (
+                schema::PILOT_IN_CONTROL,
+                "pilot in control (×45)",
+                colors::FAILURE,
+            ),
+            (schema::DISTANCE, "distance (m)", colors::AGENT),
+            (schema::CLEARANCE, "clearance (m)", colors::CLEARANCE),
+        ];
+        rec.log_static(
+            e(schema::UAV),
+            &Points2D::update_fields()
+                .with_radii([0.6])
+                .with_draw_order(10.0),
+        )?;
+        for (leaf, name, colour) in styles {
+            rec.log_static(
+                e(leaf),
+                &SeriesLines::new()
+                    .with_names([format!("{id}: {name}")])
+                    .with_colors([colour]),
+            )?;
+        }
+        Ok(Self {
+            rec,
+            id: id.to_string(),
+            series: styles
+                .iter()
+                .map(|(leaf, ..)| (e(leaf), Series::default()))
+                .collect(),
+            uav: Default::default(),
+            spans: Vec::new(),
+            rows: 0,
+        })
+    }
+
+    /// Adds one step (the frame is accepted for the camera views).
+    pub fn record(&mut self, r: &StepRecord, _frame: Option<&Frame>) -> Result<(), RecordError> {
+        let (t, k) = (r.t_s, r.step);
+        let values = [
+            r.agent_dps,
+            r.pilot_dps,
+            Some(r.executed_dps),
+            Some(if r.control == Control::Pilot {
+                45.0
+            } else {
+                0.0
+            }),
+            Some(r.distance_m),
+            Some(r.clearance_m),
+        ];
+        for ((_, s), v) in self.series.iter_mut().zip(values) {
+            if let Some(v) = v {
+                s.push(t, k, v);
+            }
+        }
+        let xy = map_xy(r.position[0], r.position[1]);
+        let colour = match r.control {
+            Control::Agent => colors::AGENT,
+            Control::Pilot => colors::PILOT,
+        };
+        self.uav.0.push(t as f64);
+        self.uav.1.push(k as i64);
+        self.uav.2.push(xy);
+        self.uav.3.push(colour);
+        match self.spans.last_mut() {
+            Some((c, pts)) if *c == r.control => pts.push(xy),
+            _ => {
+                // Start the new span where the last one ended, so the path has no gaps.
+                let mut pts: Vec<[f32; 2]> = self
+                    .spans
+                    .last()
+                    .and_then(|(_, p)| p.last().copied())
+                    .into_iter()
+                    .collect();
+                pts.push(xy);
+                self.spans.push((r.control, pts));
+            }
+        }
+        for event in &r.events {
+            self.log_event(r, event)?;
+        }
+        self.rows += 1;
+        if self.rows % FLUSH_ROWS == 0 {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn log_event(&self, r: &StepRecord, event: &Event) -> Result<(), RecordError> {
+        let (text, level) = match event {
+            Event::Takeover => ("takeover: the pilot took control".to_string(), "WARN"),
+            Event::Handback => ("hand-back: the agent flies again".to_string(), "INFO"),
+            Event::Failure(f) => (
+                format!(
+                    "failure: {} at ({:.1}, {:.1}) m, {:.1} m along the river",
+                    f.cause.name(),
+                    f.position.x,
+                    f.position.y,
+                    f.progress_m
+                ),
+                "ERROR",
+            ),
+            Event::Respawn => ("respawn: put back in the corridor".to_string(), "INFO"),
+            Event::Finished => ("success: reached the river's end".to_string(), "INFO"),
+            Event::TimeLimit => ("time limit reached".to_string(), "WARN"),
+        };
+        self.rec
+            .set_duration_secs(schema::TIMELINE_SIM, r.t_s as f64);
+        self.rec
+            .set_time_sequence(schema::TIMELINE_STEP, r.step as i64);
+        self.rec.log(
+            flight_entity(&self.id, schema::EVENTS),
+            &TextLog::new(format!("[{}] {text}", self.id)).with_level(level),
+        )?;
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), RecordError> {
+        for (path, s) in &mut self.series {
+            s.flush(self.rec, path)?;
+        }
+        let (times, steps, xy, colours) = &mut self.uav;
+        if !times.is_empty() {
+            self.rec.send_columns(
+                flight_entity(&self.id, schema::UAV),
+                [
+                    TimeColumn::new_duration_secs(schema::TIMELINE_SIM, times.drain(..)),
+                    TimeColumn::new_sequence(schema::TIMELINE_STEP, steps.drain(..)),
+                ],
+                Points2D::new(xy.drain(..))
+                    .with_colors(colours.drain(..).collect::<Vec<_>>())
+                    .columns_of_unit_batches()?,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Writes what is buffered, the whole path (coloured by who flew) and the failure markers.
+    pub fn finish(mut self, summary: &Summary) -> Result<(), RecordError> {
+        self.flush()?;
+        self.rec.log_static(
+            flight_entity(&self.id, schema::PATH),
+            &LineStrips2D::new(self.spans.iter().map(|(_, p)| p.clone()))
+                .with_colors(self.spans.iter().map(|(c, _)| match c {
+                    Control::Agent => colors::AGENT,
+                    Control::Pilot => colors::PILOT,
+                }))
+                .with_radii([0.15])
+                .with_draw_order(5.0),
+        )?;
+        let f = &summary.failures;
+        self.rec.log_static(
+            flight_entity(&self.id, schema::FAILURES),
+            &Points2D::new(f.iter().map(|f| map_xy(f.position.x, f.position.y)))
+                .with_radii([0.8])
+                .with_colors([colors::FAILURE])
+                .with_labels(
+                    f.iter().map(|f| {
+                        format!("{}: {} at {:.0} m", self.id, f.cause.name(), f.progress_m)
+                    }),
+                )
+                .with_show_labels(true)
+                .with_draw_order(20.0),
+        )?;
+        Ok(())
+    }
+}

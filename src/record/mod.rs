@@ -1,0 +1,76 @@
+//! Rerun recordings: the schema, prepared layouts, and writers for maps and flights.
+//! The only layer (with `inspect`) that imports rerun.
+
+mod blueprint;
+mod colors;
+mod file;
+mod flight;
+mod map;
+pub mod schema;
+
+pub use blueprint::flights_blueprint;
+pub use file::{OutputError, PendingFile};
+pub use flight::FlightRecorder;
+pub use map::{log_map, map_xy};
+
+use std::path::{Path, PathBuf};
+
+use rerun::RecordingStream;
+
+/// A recording could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The output path is unusable.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The rerun stream failed.
+    #[error("recording stream: {0}")]
+    Stream(#[from] rerun::RecordingStreamError),
+    /// Data could not be serialised.
+    #[error("recording data: {0}")]
+    Serialize(#[from] rerun::SerializationError),
+    /// Metadata could not be serialised.
+    #[error("recording metadata: {0}")]
+    Meta(String),
+    /// The stream could not be flushed to disk.
+    #[error("flushing '{}': {reason}", path.display())]
+    Flush {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// An `.rrd` file being written: a rerun stream into `NAME.partial`, renamed on `finish`.
+pub struct RrdFile {
+    /// The stream to log into.
+    pub stream: RecordingStream,
+    file: PendingFile,
+}
+
+impl RrdFile {
+    /// Creates `path` (as `path.partial` until finished) with a layout.
+    pub fn create(
+        path: &Path,
+        blueprint: rerun::blueprint::Blueprint,
+    ) -> Result<Self, RecordError> {
+        let file = PendingFile::create(path)?;
+        let stream = rerun::RecordingStreamBuilder::new(schema::APP_ID)
+            .with_blueprint(blueprint)
+            .save(file.partial_path())?;
+        Ok(Self { stream, file })
+    }
+
+    /// Flushes everything and moves the file to its final name.
+    pub fn finish(self) -> Result<PathBuf, RecordError> {
+        self.stream
+            .flush_blocking()
+            .map_err(|e| RecordError::Flush {
+                path: self.file.path().to_path_buf(),
+                reason: e.to_string(),
+            })?;
+        drop(self.stream);
+        Ok(self.file.commit()?)
+    }
+}

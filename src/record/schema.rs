@@ -1,0 +1,59 @@
+//! The recording schema: entity paths and timelines, defined once. `docs/recording-schema.md`
+//! documents them; tests read recordings back by these names.
+//!
+//! The map is drawn in map-image coordinates: x east, y south (−world y), metres, so a
+//! 2D view shows north up.
+
+/// Application id of every rivernav recording (binds blueprints to recordings).
+pub const APP_ID: &str = "rivernav";
+/// Sim time since the flight began, seconds.
+pub const TIMELINE_SIM: &str = "sim_time";
+/// Control step index.
+pub const TIMELINE_STEP: &str = "step";
+
+/// The map seen from above (static).
+pub const MAP: &str = "map";
+/// Water outline: left and right banks.
+pub const MAP_WATER: &str = "map/river/banks";
+/// River centerline.
+pub const MAP_CENTERLINE: &str = "map/river/centerline";
+/// Tree canopies, as discs.
+pub const MAP_TREES: &str = "map/trees";
+/// Tree trunks.
+pub const MAP_TRUNKS: &str = "map/trunks";
+/// Thin overhanging branches.
+pub const MAP_BRANCHES: &str = "map/branches";
+/// Bushes.
+pub const MAP_BUSHES: &str = "map/bushes";
+
+/// The subtree of one flight: `flights/<id>`.
+pub fn flight(id: &str) -> String {
+    format!("flights/{id}")
+}
+/// Entity under a flight's subtree.
+pub fn flight_entity(id: &str, leaf: &str) -> String {
+    format!("flights/{id}/{leaf}")
+}
+
+/// Flown path, one strip per control span (static, written at the end).
+pub const PATH: &str = "path";
+/// The UAV's position over time.
+pub const UAV: &str = "uav";
+/// Failure markers labelled with their cause (static).
+pub const FAILURES: &str = "failures";
+/// Agent's commanded yaw rate, deg/s.
+pub const YAW_AGENT: &str = "yaw/agent";
+/// Pilot's yaw rate, deg/s.
+pub const YAW_PILOT: &str = "yaw/pilot";
+/// Executed yaw rate, deg/s.
+pub const YAW_EXECUTED: &str = "yaw/executed";
+/// 1 while the pilot flies, 0 while the agent does.
+pub const PILOT_IN_CONTROL: &str = "yaw/pilot_in_control";
+/// Distance flown, m.
+pub const DISTANCE: &str = "signals/distance";
+/// Clearance to the nearest obstacle, m.
+pub const CLEARANCE: &str = "signals/clearance";
+/// Takeover, hand-back, failure and success events.
+pub const EVENTS: &str = "events";
+/// Metadata to re-simulate the flight (JSON in a text document, static).
+pub const META: &str = "meta";
