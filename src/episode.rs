@@ -269,9 +269,8 @@ impl<'a> Episode<'a> {
                     Control::Agent => (p.takeover.lookahead_s, p.takeover.margin_m),
                     Control::Pilot => (p.handback.lookahead_s, p.handback.margin_m),
                 };
-                let leave = self.config.rules.leave_river_fails;
                 let agent_unsafe =
-                    unsafe_command(world, &observed, agent, lookahead, margin, leave, flight);
+                    unsafe_command(world, &observed, agent, lookahead, margin, flight);
                 match self
                     .supervision
                     .update(agent_unsafe, dt, p.reaction_delay_s, &p.handback)
@@ -383,8 +382,21 @@ impl<'a> Episode<'a> {
         self.summary
     }
 
+    /// Puts the UAV back in the corridor at the first clear spot from `s_m` on.
     fn respawn(&mut self, s_m: f32) {
-        let s = s_m.min(self.world.river.length_m);
+        let (world, flight) = (self.world, &self.config.flight);
+        let mut s = s_m.min(world.river.length_m);
+        while s < world.river.length_m {
+            let probe = spawn_state(world, s, flight);
+            let coord = world.river.project_near(probe.position.xy(), s);
+            if world
+                .contact(&probe.position, flight.radius_m + 0.5, &coord)
+                .is_none()
+            {
+                break;
+            }
+            s += 0.5;
+        }
         let keep = self.state;
         self.state = FlightState {
             t_s: keep.t_s,

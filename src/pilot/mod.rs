@@ -16,7 +16,7 @@ use std::collections::VecDeque;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::flight::{FlightParams, FlightState, gaussian};
+use crate::flight::{FlightParams, FlightState, gaussian, integrate};
 use crate::world::World;
 
 /// A simulated pilot: the planner's choice, delayed by the reaction time, smoothed and noisy.
@@ -27,6 +27,7 @@ pub struct Pilot {
     /// Planner settings.
     pub planner: PlannerParams,
     pending: VecDeque<f32>,
+    planned_dps: f32,
     command_dps: f32,
     rng: ChaCha8Rng,
 }
@@ -40,6 +41,7 @@ impl Pilot {
             profile,
             planner: PlannerParams::default(),
             pending: VecDeque::new(),
+            planned_dps: 0.0,
             command_dps: 0.0,
             rng,
         }
@@ -47,7 +49,20 @@ impl Pilot {
 
     /// The pilot's yaw-rate command for this control step, deg/s.
     pub fn command(&mut self, world: &World, state: &FlightState, flight: &FlightParams) -> f32 {
-        let wanted = plan(world, state, self.command_dps, &self.planner, flight);
+        // A pilot anticipates its own delay: it plans from where the decisions it has
+        // already taken will bring the UAV.
+        let mut ahead = *state;
+        let mut command = self.command_dps;
+        for &decided in &self.pending {
+            command += self.profile.responsiveness * (decided - command);
+            integrate(&mut ahead, command, flight, flight.control_dt_s, None);
+        }
+        ahead.progress_m = world
+            .river
+            .project_near(ahead.position.xy(), state.progress_m)
+            .s_m;
+        let wanted = plan(world, &ahead, self.planned_dps, &self.planner, flight);
+        self.planned_dps = wanted;
         // Reaction delay: act on what was decided `delay` ago.
         let delay_steps = (self.profile.reaction_delay_s / flight.control_dt_s).round() as usize;
         self.pending.push_back(wanted);
@@ -64,6 +79,7 @@ impl Pilot {
     /// Forgets pending decisions (after a respawn).
     pub fn reset(&mut self) {
         self.pending.clear();
+        self.planned_dps = 0.0;
         self.command_dps = 0.0;
     }
 }

@@ -23,6 +23,9 @@ pub struct PlannerParams {
     pub heading_weight: f32,
     /// Weight on the squared change of command, per (deg/s)² (default: 0.002).
     pub smooth_weight: f32,
+    /// Cost of turning the other way than last planned, so a pilot commits to one side of an
+    /// obstacle instead of dithering (default: 250, a little more than 0.2 s of earlier contact).
+    pub switch_cost: f32,
 }
 
 impl Default for PlannerParams {
@@ -36,11 +39,12 @@ impl Default for PlannerParams {
             lateral_weight: 0.6,
             heading_weight: 30.0,
             smooth_weight: 0.002,
+            switch_cost: 250.0,
         }
     }
 }
 
-/// Chooses the best candidate yaw rate from `state`, deg/s; `previous_dps` is the last command.
+/// Chooses the best candidate yaw rate from `state`, deg/s; `previous_dps` is the last plan.
 pub fn plan(
     world: &World,
     state: &FlightState,
@@ -70,6 +74,9 @@ pub fn plan(
         cost += params.lateral_weight * lateral_err * lateral_err
             + params.heading_weight * heading_err * heading_err
             + params.smooth_weight * (c - previous_dps).powi(2);
+        if c * previous_dps < 0.0 && c.abs() > 3.0 && previous_dps.abs() > 3.0 {
+            cost += params.switch_cost;
+        }
         if cost < best.0 {
             best = (cost, c);
         }

@@ -25,11 +25,11 @@ pub struct PilotProfile {
     pub name: String,
     /// Level.
     pub level: Level,
-    /// Delay between seeing and acting, s (expert: 0.2; beginner: 0.5).
+    /// Delay between seeing and acting, s (expert: 0.2; beginner: 0.4).
     pub reaction_delay_s: f32,
-    /// Standard deviation of the noise on each command, deg/s (expert: 1.5; beginner: 5.0).
+    /// Standard deviation of the noise on each command, deg/s (expert: 1.5; beginner: 4.0).
     pub command_noise_dps: f32,
-    /// Share of a new command taken each step, 0–1 (1 = no smoothing) (expert: 0.6; beginner: 0.35).
+    /// Share of a new command taken each step, 0–1 (1 = no smoothing) (expert: 0.6; beginner: 0.45).
     pub responsiveness: f32,
     /// When it takes control from the agent.
     pub takeover: TakeoverRule,
@@ -62,7 +62,7 @@ impl PilotProfile {
             command_noise_dps: 1.5,
             responsiveness: 0.6,
             takeover: TakeoverRule {
-                lookahead_s: 2.5,
+                lookahead_s: 3.0,
                 margin_m: 0.5,
             },
             handback: HandbackRule {
@@ -80,12 +80,12 @@ impl PilotProfile {
         Self {
             name: "beginner".into(),
             level: Level::Beginner,
-            reaction_delay_s: 0.5,
-            command_noise_dps: 5.0,
-            responsiveness: 0.35,
+            reaction_delay_s: 0.4,
+            command_noise_dps: 4.0,
+            responsiveness: 0.45,
             takeover: TakeoverRule {
-                lookahead_s: 1.2,
-                margin_m: 0.2,
+                lookahead_s: 2.0,
+                margin_m: 0.3,
             },
             handback: HandbackRule {
                 min_hold_s: 3.0,

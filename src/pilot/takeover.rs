@@ -3,8 +3,8 @@
 //!
 //! - **Takeover**: the agent's current command, held constant and rolled forward for
 //!   `lookahead_s`, brings the airframe (grown by `margin_m`) into contact with something,
-//!   or, when leaving the river counts as failure, out of the water. The pilot reacts after
-//!   its reaction delay.
+//!   or out of the water (a pilot does not let the UAV wander over the forest). The pilot
+//!   reacts after its reaction delay.
 //! - **Hand-back**: the pilot has flown for at least `min_hold_s`, and the agent's current
 //!   command has been safe by the same prediction (over `lookahead_s`, with `margin_m`) for
 //!   `safe_time_s` in a row.
@@ -18,9 +18,9 @@ use crate::world::World;
 /// When the pilot judges the agent about to fail.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TakeoverRule {
-    /// How far ahead the agent's command is rolled, s (expert: 2.5; beginner: 1.2).
+    /// How far ahead the agent's command is rolled, s (expert: 3.0; beginner: 2.0).
     pub lookahead_s: f32,
-    /// Extra radius the pilot wants kept from obstacles, m (expert: 0.5; beginner: 0.2).
+    /// Extra radius the pilot wants kept from obstacles, m (expert: 0.5; beginner: 0.3).
     pub margin_m: f32,
 }
 
@@ -37,14 +37,14 @@ pub struct HandbackRule {
     pub margin_m: f32,
 }
 
-/// Whether the agent's command would lead to a failure within the look-ahead.
+/// Whether the agent's command, held for the look-ahead, touches something (with the
+/// margin) or leaves the water.
 pub fn unsafe_command(
     world: &World,
     state: &FlightState,
     agent_dps: f32,
     lookahead_s: f32,
     margin_m: f32,
-    leave_river_fails: bool,
     flight: &FlightParams,
 ) -> bool {
     let p = predict(
@@ -55,7 +55,7 @@ pub fn unsafe_command(
         margin_m,
         flight,
     );
-    p.contact_s.is_some() || (leave_river_fails && p.leaves_water_s.is_some())
+    p.contact_s.is_some() || p.leaves_water_s.is_some()
 }
 
 /// Who flies.

@@ -130,6 +130,26 @@ impl River {
         }
     }
 
+    /// A straight river along +x of constant width, with the corridor in the middle: the
+    /// hand-built scene of tests and examples.
+    pub fn straight(length_m: f32, width_m: f32, corridor_half_m: f32) -> Self {
+        let n = ((length_m + 2.0 * RUN_OUT_M) / SAMPLE_STEP_M).round() as usize + 1;
+        let points: Vec<Vector2<f32>> = (0..n)
+            .map(|i| Vector2::new(i as f32 * SAMPLE_STEP_M - RUN_OUT_M, 0.0))
+            .collect();
+        let grid = SampleGrid::new(&points);
+        River {
+            length_m,
+            points,
+            headings: vec![0.0; n],
+            curvature: vec![0.0; n],
+            width: vec![width_m; n],
+            corridor_offset: vec![0.0; n],
+            corridor_half_m,
+            grid,
+        }
+    }
+
     /// Arc length of sample `i`, in metres.
     pub fn s_at_index(&self, i: usize) -> f32 {
         i as f32 * SAMPLE_STEP_M - RUN_OUT_M

@@ -98,18 +98,31 @@ impl World {
         };
         let vegetation =
             Vegetation::plant(&river, &terrain, &params.vegetation, spec.theme, &mut rng);
+        let azimuth = rng.random_range(0.0..std::f32::consts::TAU);
+        Self::assemble(spec.clone(), params, river, terrain, vegetation, azimuth)
+    }
+
+    /// Builds a world from hand-made parts (tests and examples use this for scenes such as
+    /// a straight river with one tree dead ahead) and indexes its obstacles.
+    pub fn assemble(
+        spec: MapSpec,
+        params: WorldParams,
+        river: River,
+        terrain: Terrain,
+        vegetation: Vegetation,
+        sun_azimuth_rad: f32,
+    ) -> Self {
         let obstacles = vegetation.obstacles();
         let (lo, hi) = bounds(&river.points);
         let margin = Vector2::repeat(60.0);
         let (lo, hi) = (lo - margin, hi + margin);
         let index = ObstacleIndex::new(&obstacles, lo, hi);
-        let azimuth = rng.random_range(0.0..std::f32::consts::TAU);
         World {
             appearance: Appearance {
                 palette: Palette::of(spec.theme),
-                lighting: Lighting::of(spec.light, azimuth),
+                lighting: Lighting::of(spec.light, sun_azimuth_rad),
             },
-            spec: spec.clone(),
+            spec,
             params,
             river,
             terrain,
@@ -118,6 +131,12 @@ impl World {
             bounds: (lo, hi),
             index,
         }
+    }
+
+    /// Rebuilds the obstacle list and index after `vegetation` was edited by hand.
+    pub fn reindex(&mut self) {
+        self.obstacles = self.vegetation.obstacles();
+        self.index = ObstacleIndex::new(&self.obstacles, self.bounds.0, self.bounds.1);
     }
 
     /// Ground height at a world point whose river coordinates are known, metres.

@@ -1,0 +1,124 @@
+//! The command line as a user meets it: bad input gets a clear error and leaves no file.
+
+use std::process::Command;
+
+fn rivernav(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args(args)
+        .output()
+        .expect("run rivernav");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn fails_with(args: &[&str], needles: &[&str]) {
+    let (ok, _, err) = rivernav(args);
+    assert!(!ok, "{args:?} should fail");
+    for n in needles {
+        assert!(
+            err.contains(n),
+            "{args:?}: stderr {err:?} should mention {n:?}"
+        );
+    }
+}
+
+#[test]
+fn bad_maps_heights_speeds_and_starts_are_refused_with_what_is_allowed() {
+    fails_with(&["fly", "--map", "map9"], &["map9", "map1"]);
+    fails_with(
+        &["fly", "--map", "steep:autumn"],
+        &["steep", "easy|medium|hard"],
+    );
+    fails_with(
+        &["fly", "--map", "hard:purple"],
+        &["purple", "summer|autumn|rocky"],
+    );
+    fails_with(&["fly", "--map", "easy:seed=abc"], &["abc"]);
+    fails_with(&["fly", "--height", "25"], &["25", "1–20"]);
+    fails_with(&["fly", "--height", "0.5"], &["0.5", "1–20"]);
+    fails_with(&["fly", "--speed", "9"], &["9", "0.5–5"]);
+    fails_with(&["fly", "--start", "nowhere"], &["nowhere", "random"]);
+    fails_with(&["fly", "--pilot", "pilot16"], &["pilot16", "1–15"]);
+    fails_with(&["fly", "--controller", "magic"], &["magic", "straight"]);
+}
+
+#[test]
+fn unwritable_outputs_fail_before_flying_and_leave_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no/such/folder/out.rrd");
+    fails_with(
+        &["fly", "--record", missing.to_str().unwrap()],
+        &["no/such/folder", "does not exist"],
+    );
+    let as_dir = dir.path().to_str().unwrap();
+    fails_with(&["fly", "--log", as_dir], &["directory"]);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn fly_json_has_the_fields_scripts_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("steps.jsonl");
+    let rrd = dir.path().join("flight.rrd");
+    let (ok, out, err) = rivernav(&[
+        "fly",
+        "--map",
+        "map3",
+        "--pilot",
+        "expert",
+        "--seed",
+        "7",
+        "--json",
+        "--log",
+        log.to_str().unwrap(),
+        "--record",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    for key in ["distance_m", "failures", "interventions", "steps", "wall_s"] {
+        assert!(v.get(key).is_some(), "missing {key} in {v}");
+    }
+    assert!(v["distance_m"].as_f64().unwrap() > 200.0);
+    let lines = std::fs::read_to_string(&log).unwrap();
+    assert_eq!(lines.lines().count() as u64, v["steps"].as_u64().unwrap());
+    let first: serde_json::Value = serde_json::from_str(lines.lines().next().unwrap()).unwrap();
+    for key in [
+        "t_s",
+        "position",
+        "agent_dps",
+        "pilot_dps",
+        "executed_dps",
+        "control",
+        "distance_m",
+        "clearance_m",
+        "events",
+    ] {
+        assert!(first.get(key).is_some(), "missing {key} in {first}");
+    }
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+    // Only finished files remain: no .partial siblings.
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
+
+#[test]
+fn failing_flights_report_the_cause() {
+    let (ok, out, _) = rivernav(&["fly", "--map", "map5", "--controller", "straight", "--json"]);
+    assert!(ok);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let f = &v["failures"][0];
+    assert!(
+        f["cause"].is_string()
+            && f["t_s"].is_number()
+            && f["x_m"].is_number()
+            && f["y_m"].is_number(),
+        "{v}"
+    );
+}
