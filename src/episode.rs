@@ -10,7 +10,7 @@ use crate::camera::{Frame, Sensor};
 use crate::failure::{Failure, FailureRules, Verdict, check};
 use crate::flight::{FlightParams, FlightState, integrate};
 use crate::pilot::{Control, Pilot, Supervision, Transition, unsafe_command};
-use crate::policy::{Controller, Observation};
+use crate::policy::{Controller, Explanation, Observation};
 use crate::world::{RiverCoord, World};
 
 /// Where a flight starts.
@@ -223,6 +223,11 @@ impl<'a> Episode<'a> {
     /// The frame rendered in the last step.
     pub fn frame(&self) -> Option<&Frame> {
         self.frame.as_ref()
+    }
+
+    /// The agent's account of its last command, if it gives one.
+    pub fn explanation(&self) -> Option<Explanation> {
+        self.agent.as_ref()?.explain()
     }
 
     /// Whether the flight has ended.

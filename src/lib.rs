@@ -10,6 +10,7 @@ pub mod camera;
 pub mod episode;
 pub mod failure;
 pub mod flight;
+pub mod inspect;
 pub mod pilot;
 pub mod policy;
 pub mod record;

@@ -1,5 +1,5 @@
-//! `rivernav fly` and `rivernav demo`: one headless flight with a progress bar, a summary,
-//! and optionally a Rerun recording and a JSONL step log.
+//! `rivernav fly` and `rivernav demo`: headless flights with a progress bar, a summary, and
+//! optionally a Rerun recording and a JSONL step log.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -8,17 +8,17 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use rivernav::episode::{
-    Episode, EpisodeConfig, FlightMeta, OnFailure, Start, StepRecord, Summary,
-};
+use rerun::RecordingStream;
+use rivernav::episode::{Episode, EpisodeConfig, FlightMeta, OnFailure, Start, Summary};
+use rivernav::failure::FailureRules;
 use rivernav::flight::FlightParams;
 use rivernav::pilot::{Pilot, PilotProfile};
 use rivernav::policy::{Controller, Straight};
-use rivernav::record::{FlightRecorder, PendingFile, RrdFile, flights_blueprint, log_map};
+use rivernav::record::{FlightRecorder, PendingFile, RrdFile, Views, flight_blueprint, log_map};
 use rivernav::world::{World, resolve};
 use serde_json::json;
 
-/// Who flies, where, and how.
+/// Where, how high and how fast, who watches, and what counts as failure.
 #[derive(Debug, Clone, Args)]
 pub struct FlightOpts {
     /// Catalogue map (map1…map6, novel1, novel2) or spec DIFFICULTY[:THEME][:LIGHT][:seed=N].
@@ -27,9 +27,6 @@ pub struct FlightOpts {
     /// Pilot: expert, beginner, or a Table 2 number (1–15). Flies alone, or watches the controller.
     #[arg(long)]
     pub pilot: Option<String>,
-    /// Controller flying the UAV: straight (holds 0 deg/s). With --pilot, the pilot watches it.
-    #[arg(long)]
-    pub controller: Option<String>,
     /// Seed of altitude noise, random starts and pilot noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -48,6 +45,9 @@ pub struct FlightOpts {
     /// Keep flying after a failure (the UAV is put back in the corridor).
     #[arg(long)]
     pub respawn: bool,
+    /// Exit non-zero when a flight fails before this many metres (the recording is written anyway).
+    #[arg(long, value_name = "M")]
+    pub min_distance: Option<f32>,
 }
 
 /// Flags of `fly`.
@@ -55,6 +55,9 @@ pub struct FlightOpts {
 pub struct FlyArgs {
     #[command(flatten)]
     flight: FlightOpts,
+    /// Controller flying the UAV: straight (holds 0 deg/s). With --pilot, the pilot watches it.
+    #[arg(long)]
+    controller: Option<String>,
     /// Write a Rerun recording here (.rrd).
     #[arg(long)]
     record: Option<PathBuf>,
@@ -74,23 +77,32 @@ pub struct DemoArgs {
     out: PathBuf,
 }
 
-/// A flight ready to run.
-pub struct Plan {
+/// A validated world and configuration, ready to fly any number of flights.
+pub struct Setup {
+    /// The map as given.
+    pub map: String,
     /// The world.
     pub world: World,
     /// Episode configuration.
     pub config: EpisodeConfig,
     /// The pilot, if any.
     pub pilot: Option<PilotProfile>,
-    /// The controller's name, if any.
-    pub controller: Option<String>,
-    /// Metadata for recordings.
-    pub meta: FlightMeta,
+}
+
+/// The controllers rivernav can fly.
+pub const CONTROLLERS: &str = "straight";
+
+/// Builds a controller by name.
+pub fn controller(name: &str) -> anyhow::Result<Box<dyn Controller>> {
+    match name {
+        "straight" => Ok(Box::new(Straight { yaw_rate_dps: 0.0 })),
+        other => bail!("unknown controller '{other}': available: {CONTROLLERS}"),
+    }
 }
 
 impl FlightOpts {
-    /// Validates the flags into a runnable plan.
-    pub fn plan(&self) -> anyhow::Result<Plan> {
+    /// Validates the flags.
+    pub fn setup(&self) -> anyhow::Result<Setup> {
         let spec = resolve(&self.map)?;
         let flight = FlightParams {
             height_m: self.height,
@@ -109,21 +121,15 @@ impl FlightOpts {
                 ),
             },
         };
+        if let Some(m) = self.min_distance
+            && !(m.is_finite() && m >= 0.0)
+        {
+            bail!("bad --min-distance {m}: use a distance in metres ≥ 0");
+        }
         let pilot = self.pilot.as_deref().map(PilotProfile::named).transpose()?;
-        let controller = match self.controller.as_deref() {
-            None => None,
-            Some("straight") => Some("straight".to_string()),
-            Some(other) => bail!("unknown controller '{other}': available: straight"),
-        };
-        // Nobody named: the expert flies.
-        let pilot = if pilot.is_none() && controller.is_none() {
-            Some(PilotProfile::expert())
-        } else {
-            pilot
-        };
         let config = EpisodeConfig {
             flight,
-            rules: rivernav::failure::FailureRules {
+            rules: FailureRules {
                 leave_river_fails: self.leave_river_fails,
                 ..Default::default()
             },
@@ -136,141 +142,127 @@ impl FlightOpts {
                 OnFailure::Stop
             },
         };
-        let world = World::generate(&spec);
+        Ok(Setup {
+            map: self.map.clone(),
+            world: World::generate(&spec),
+            config,
+            pilot,
+        })
+    }
+}
+
+/// One flight's outcome.
+pub struct Flown {
+    /// The flight's id in recordings (the controller's name, else the pilot's).
+    pub id: String,
+    /// What happened.
+    pub summary: Summary,
+    /// Wall time, s.
+    pub wall_s: f64,
+}
+
+impl Setup {
+    /// The flight id for a controller (or the pilot flying alone).
+    pub fn flight_id(&self, controller: Option<&str>) -> String {
+        controller
+            .map(str::to_string)
+            .or_else(|| self.pilot.as_ref().map(|p| p.name.clone()))
+            .unwrap_or_else(|| "expert".into())
+    }
+
+    /// Flies once: `controller` (watched by the pilot, if any) or the pilot alone (the
+    /// expert if none was named). Records into `rec` and `jsonl` when given.
+    pub fn fly(
+        &self,
+        controller_name: Option<&str>,
+        rec: Option<&RecordingStream>,
+        jsonl: Option<&mut dyn Write>,
+        quiet: bool,
+    ) -> anyhow::Result<Flown> {
+        let id = self.flight_id(controller_name);
+        let pilot = match (&self.pilot, controller_name) {
+            (None, None) => Some(PilotProfile::expert()),
+            (p, _) => p.clone(),
+        };
         let meta = FlightMeta {
             rivernav_version: rivernav::VERSION.into(),
             map: self.map.clone(),
-            map_spec: spec,
-            config: config.clone(),
-            controller: controller.clone(),
+            map_spec: self.world.spec.clone(),
+            config: self.config.clone(),
+            controller: controller_name.map(str::to_string),
             weights_sha256: None,
             pilot: pilot.clone(),
         };
-        Ok(Plan {
-            world,
-            config,
-            pilot,
-            controller,
-            meta,
-        })
-    }
-}
-
-impl Plan {
-    /// A label for the flight: the controller's name, else the pilot's.
-    pub fn label(&self) -> String {
-        self.controller
-            .clone()
-            .or_else(|| self.pilot.as_ref().map(|p| p.name.clone()))
-            .unwrap_or_else(|| "flight".into())
-    }
-
-    /// Builds the episode.
-    pub fn episode(&self) -> Episode<'_> {
-        let mut e = Episode::new(&self.world, self.config.clone());
-        if let Some(p) = &self.pilot {
-            e = e.with_pilot(Pilot::new(p.clone(), self.config.seed));
+        let mut episode = Episode::new(&self.world, self.config.clone());
+        if let Some(p) = pilot {
+            episode = episode.with_pilot(Pilot::new(p, self.config.seed));
         }
-        if self.controller.is_some() {
-            let agent: Box<dyn Controller> = Box::new(Straight { yaw_rate_dps: 0.0 });
-            e = e.with_agent(agent);
+        if let Some(name) = controller_name {
+            episode = episode.with_agent(controller(name)?);
         }
-        e
-    }
-}
+        let mut recorder = rec
+            .map(|r| FlightRecorder::new(r, &id, &meta, 90.0))
+            .transpose()?;
+        let mut jsonl = jsonl;
 
-/// Runs a plan, writing the optional outputs; returns the summary and wall time.
-pub fn fly(
-    plan: &Plan,
-    record: Option<&Path>,
-    log: Option<&Path>,
-    quiet: bool,
-) -> anyhow::Result<(Summary, f64)> {
-    let label = plan.label();
-    let mut rrd = record
-        .map(|p| RrdFile::create(p, flights_blueprint(std::slice::from_ref(&label))))
-        .transpose()?;
-    let mut recorder = match &rrd {
-        Some(f) => {
-            log_map(&f.stream, &plan.world)?;
-            Some(FlightRecorder::new(&f.stream, &label, &plan.meta)?)
-        }
-        None => None,
-    };
-    let mut jsonl = log
-        .map(|p| -> anyhow::Result<_> {
-            let file = PendingFile::create(p)?;
-            let writer = std::io::BufWriter::new(std::fs::File::create(file.partial_path())?);
-            Ok((file, writer))
-        })
-        .transpose()?;
-
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(plan.world.river.length_m as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} m along the river ({elapsed})")?
+        let bar = if quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(self.world.river.length_m as u64)
+        };
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{msg} [{bar:40}] {pos}/{len} m along the river ({elapsed})",
+            )?
             .progress_chars("=> "),
-    );
-    bar.set_message(format!("{label} on {}", plan.meta.map));
-    let started = Instant::now();
-    let mut episode = plan.episode();
-    let mut failure: Option<anyhow::Error> = None;
-    while let Some(step) = episode.step() {
-        if let Err(e) = write_step(
-            &step,
-            episode.frame(),
-            recorder.as_mut(),
-            jsonl.as_mut().map(|(_, w)| w),
-        ) {
-            failure = Some(e);
-            break;
+        );
+        bar.set_message(format!("{id} on {}", self.map));
+        let started = Instant::now();
+        while let Some(step) = episode.step() {
+            if let Some(r) = recorder.as_mut() {
+                r.record(&step, episode.frame(), episode.explanation().as_ref())?;
+            }
+            if let Some(w) = jsonl.as_mut() {
+                serde_json::to_writer(&mut **w, &step)?;
+                w.write_all(b"\n")?;
+            }
+            bar.set_position(step.progress_m.max(0.0) as u64);
         }
-        bar.set_position(step.progress_m.max(0.0) as u64);
+        let wall_s = started.elapsed().as_secs_f64();
+        bar.finish_and_clear();
+        let summary = episode.summary().clone();
+        if let Some(r) = recorder {
+            r.finish(&summary)?;
+        }
+        Ok(Flown {
+            id,
+            summary,
+            wall_s,
+        })
     }
-    let wall = started.elapsed().as_secs_f64();
-    bar.finish_and_clear();
-    if let Some(e) = failure {
-        return Err(e);
-    }
-    let summary = episode.summary().clone();
-    if let Some(r) = recorder.take() {
-        r.finish(&summary)?;
-    }
-    if let Some(f) = rrd.take() {
-        f.finish()?;
-    }
-    if let Some((file, mut w)) = jsonl.take() {
-        w.flush()
-            .with_context(|| format!("writing {}", file.partial_path().display()))?;
-        drop(w);
-        file.commit()?;
-    }
-    Ok((summary, wall))
 }
 
-fn write_step(
-    step: &StepRecord,
-    frame: Option<&rivernav::camera::Frame>,
-    recorder: Option<&mut FlightRecorder<'_>>,
-    jsonl: Option<&mut std::io::BufWriter<std::fs::File>>,
-) -> anyhow::Result<()> {
-    if let Some(r) = recorder {
-        r.record(step, frame)?;
-    }
-    if let Some(w) = jsonl {
-        serde_json::to_writer(&mut *w, step)?;
-        w.write_all(b"\n")?;
+/// Fails when a flight failed before `min` metres (the CI gate).
+pub fn check_min_distance(flights: &[Flown], min: Option<f32>) -> anyhow::Result<()> {
+    let Some(min) = min else { return Ok(()) };
+    for f in flights {
+        let d = f.summary.distance_before_first_failure_m;
+        if d < min {
+            let why = match f.summary.failures.first() {
+                Some(fail) => format!("failed ({}) after {d:.1} m", fail.cause.name()),
+                None => format!("stopped after {d:.1} m"),
+            };
+            bail!("flight '{}' {why}, before --min-distance {min} m", f.id);
+        }
     }
     Ok(())
 }
 
 /// The summary as the JSON object scripts read.
-pub fn summary_json(label: &str, map: &str, s: &Summary, wall_s: f64) -> serde_json::Value {
+pub fn summary_json(f: &Flown, map: &str) -> serde_json::Value {
+    let s = &f.summary;
     json!({
-        "flight": label,
+        "flight": f.id,
         "map": map,
         "distance_m": s.distance_m,
         "progress_m": s.progress_m,
@@ -283,13 +275,14 @@ pub fn summary_json(label: &str, map: &str, s: &Summary, wall_s: f64) -> serde_j
         "distance_before_first_failure_m": s.distance_before_first_failure_m,
         "steps": s.steps,
         "sim_time_s": s.sim_time_s,
-        "wall_s": wall_s,
-        "steps_per_s": s.steps as f64 / wall_s.max(1e-9),
+        "wall_s": f.wall_s,
+        "steps_per_s": s.steps as f64 / f.wall_s.max(1e-9),
     })
 }
 
 /// Prints a human-readable summary.
-pub fn print_summary(label: &str, map: &str, s: &Summary, wall_s: f64) {
+pub fn print_summary(f: &Flown, map: &str) {
+    let s = &f.summary;
     let outcome = if s.finished {
         "reached the end"
     } else if s.failures.is_empty() {
@@ -297,20 +290,20 @@ pub fn print_summary(label: &str, map: &str, s: &Summary, wall_s: f64) {
     } else {
         "failed"
     };
-    println!("{label} on {map}: {outcome}");
+    println!("{} on {map}: {outcome}", f.id);
     println!(
         "  distance      {:.1} m flown, {:.1} m along the river",
         s.distance_m, s.progress_m
     );
     println!("  failures      {}", s.failures.len());
-    for f in &s.failures {
+    for x in &s.failures {
         println!(
             "    - {} at t = {:.1} s, ({:.1}, {:.1}) m, {:.1} m along the river",
-            f.cause.name(),
-            f.t_s,
-            f.position.x,
-            f.position.y,
-            f.progress_m
+            x.cause.name(),
+            x.t_s,
+            x.position.x,
+            x.position.y,
+            x.progress_m
         );
     }
     println!(
@@ -323,34 +316,75 @@ pub fn print_summary(label: &str, map: &str, s: &Summary, wall_s: f64) {
     );
     println!(
         "  wall time     {:.3} s ({:.0} steps/s)",
-        wall_s,
-        s.steps as f64 / wall_s.max(1e-9)
+        f.wall_s,
+        s.steps as f64 / f.wall_s.max(1e-9)
     );
+}
+
+/// A JSONL step log being written (renamed into place when complete).
+struct StepLog {
+    file: PendingFile,
+    writer: std::io::BufWriter<std::fs::File>,
+}
+
+impl StepLog {
+    fn create(path: &Path) -> anyhow::Result<Self> {
+        let file = PendingFile::create(path)?;
+        let writer = std::io::BufWriter::new(std::fs::File::create(file.partial_path())?);
+        Ok(Self { file, writer })
+    }
+
+    fn finish(mut self) -> anyhow::Result<()> {
+        self.writer
+            .flush()
+            .with_context(|| format!("writing {}", self.file.partial_path().display()))?;
+        drop(self.writer);
+        self.file.commit()?;
+        Ok(())
+    }
 }
 
 /// `rivernav fly`.
 pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
-    let plan = args.flight.plan()?;
-    let (summary, wall) = fly(
-        &plan,
-        args.record.as_deref(),
-        args.log.as_deref(),
+    let setup = args.flight.setup()?;
+    if let Some(name) = &args.controller {
+        controller(name)?;
+    }
+    let id = setup.flight_id(args.controller.as_deref());
+    let rrd = args
+        .record
+        .as_deref()
+        .map(|p| RrdFile::create(p, flight_blueprint(&id, Views::default())))
+        .transpose()?;
+    let mut log = args.log.as_deref().map(StepLog::create).transpose()?;
+    if let Some(f) = &rrd {
+        log_map(&f.stream, &setup.world)?;
+    }
+    let flown = setup.fly(
+        args.controller.as_deref(),
+        rrd.as_ref().map(|f| &f.stream),
+        log.as_mut().map(|l| &mut l.writer as &mut dyn Write),
         args.json,
     )?;
-    let label = plan.label();
+    if let Some(f) = rrd {
+        f.finish()?;
+    }
+    if let Some(l) = log {
+        l.finish()?;
+    }
     if args.json {
-        println!("{}", summary_json(&label, &args.flight.map, &summary, wall));
+        println!("{}", summary_json(&flown, &setup.map));
     } else {
-        print_summary(&label, &args.flight.map, &summary, wall);
+        print_summary(&flown, &setup.map);
         if let Some(p) = &args.record {
             println!(
-                "  recording     {} (open with: rerun {})",
+                "  recording     {} (open with: rivernav view {})",
                 p.display(),
                 p.display()
             );
         }
     }
-    Ok(())
+    check_min_distance(std::slice::from_ref(&flown), args.flight.min_distance)
 }
 
 /// `rivernav demo`: the expert flies map3; the recording goes to `recordings/demo.rrd`.
@@ -358,22 +392,25 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let opts = FlightOpts {
+    let setup = FlightOpts {
         map: "map3".into(),
         pilot: Some("expert".into()),
-        controller: None,
         seed: 7,
         height: 5.0,
         speed: 2.0,
         start: "start".into(),
         leave_river_fails: false,
         respawn: false,
-    };
-    let plan = opts.plan()?;
-    let (summary, wall) = fly(&plan, Some(&args.out), None, false)?;
-    print_summary(&plan.label(), &opts.map, &summary, wall);
+        min_distance: None,
+    }
+    .setup()?;
+    let rrd = RrdFile::create(&args.out, flight_blueprint("expert", Views::default()))?;
+    log_map(&rrd.stream, &setup.world)?;
+    let flown = setup.fly(None, Some(&rrd.stream), None, false)?;
+    rrd.finish()?;
+    print_summary(&flown, &setup.map);
     println!(
-        "  recording     {} (open with: rerun {})",
+        "  recording     {} (open with: rivernav view {})",
         args.out.display(),
         args.out.display()
     );

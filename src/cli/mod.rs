@@ -1,6 +1,7 @@
 //! Subcommands. Each parses its flags into library types and reports; no simulation here.
 
 mod bench;
+mod compare;
 mod fly;
 mod maps;
 
@@ -22,6 +23,9 @@ enum Command {
     Fly(fly::FlyArgs),
     /// The main job: the expert flies a catalogue map; writes recordings/demo.rrd.
     Demo(fly::DemoArgs),
+    /// Fly several controllers from the same start into one side-by-side recording, or
+    /// merge flights from existing recordings.
+    Compare(compare::CompareArgs),
     /// Benchmarks (run them in release mode).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -33,6 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Maps(a) => maps::run(&a),
         Command::Fly(a) => fly::run(&a),
         Command::Demo(a) => fly::demo(&a),
+        Command::Compare(a) => compare::run(&a),
         Command::Bench(b) => bench::run(&b),
     }
 }

@@ -1,5 +1,9 @@
 //! Controllers: from what the camera sees to a yaw-rate command.
 
+mod explanation;
+
+pub use explanation::{Explanation, Heatmap};
+
 use crate::camera::Frame;
 
 /// What a controller is given each control step: the camera alone, never the map.
@@ -19,6 +23,10 @@ pub trait Controller {
     fn command(&mut self, obs: &Observation<'_>) -> f32;
     /// Forgets state kept from earlier frames (after a respawn).
     fn reset(&mut self) {}
+    /// How the last command came about (processing time, attention, reconstruction).
+    fn explain(&self) -> Option<Explanation> {
+        None
+    }
 }
 
 /// Flies a constant yaw rate whatever it sees: the paper's "no input" UAV, and a baseline.

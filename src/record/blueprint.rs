@@ -1,51 +1,165 @@
 //! Prepared layouts, so every recording opens arranged.
 
+use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, ContainerLike, Horizontal, Spatial2DView, Tabs, TextDocumentView, TextLogView,
-    TimeSeriesView, Vertical,
+    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs,
+    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 use super::schema::{self, flight, flight_entity};
 
-/// The layout of a recording of one or more flights: the shared map on the left; yaw
-/// rates, signals and events on the right.
-pub fn flights_blueprint(ids: &[String]) -> Blueprint {
-    let mut map_contents = vec![format!("/{}/**", schema::MAP)];
+fn map_view(ids: &[String]) -> Spatial2DView {
+    let mut contents = vec![format!("/{}/**", schema::MAP)];
     for id in ids {
         for leaf in [schema::PATH, schema::UAV, schema::FAILURES] {
-            map_contents.push(format!("/{}", flight_entity(id, leaf)));
+            contents.push(format!("/{}/**", flight_entity(id, leaf)));
         }
     }
-    let map = Spatial2DView::new("Map (north up, metres)")
+    Spatial2DView::new("Map (north up, m): blue = agent flies, orange = pilot, red = failure")
         .with_origin("/")
-        .with_contents(map_contents);
-    let yaw = TimeSeriesView::new("Yaw rate (deg/s): agent, pilot, executed; pilot in control")
+        .with_contents(contents)
+}
+
+fn camera_view(id: &str) -> Spatial2DView {
+    Spatial2DView::new(format!("{id}: camera + attention"))
+        .with_origin(format!("/{}", flight_entity(id, schema::CAMERA)))
+}
+
+fn network_view(id: &str) -> Horizontal {
+    Horizontal::new([
+        ContainerLike::from(
+            Spatial2DView::new(format!("{id}: network input 64×64"))
+                .with_origin(format!("/{}", flight_entity(id, schema::NETWORK_INPUT))),
+        ),
+        ContainerLike::from(
+            Spatial2DView::new(format!("{id}: VAE reconstruction")).with_origin(format!(
+                "/{}",
+                flight_entity(id, schema::NETWORK_RECONSTRUCTION)
+            )),
+        ),
+    ])
+}
+
+fn yaw_view(name: String, ids: &[String]) -> TimeSeriesView {
+    TimeSeriesView::new(name)
         .with_origin("/")
-        .with_contents(ids.iter().map(|id| format!("/{}/yaw/**", flight(id))));
-    let signals = TimeSeriesView::new("Distance and clearance (m)")
-        .with_origin("/")
-        .with_contents(ids.iter().map(|id| format!("/{}/signals/**", flight(id))));
+        .with_contents(ids.iter().map(|id| format!("/{}/yaw/**", flight(id))))
+}
+
+fn events_and_meta(ids: &[String]) -> Tabs {
     let events = TextLogView::new("Events").with_origin("/").with_contents(
         ids.iter()
             .map(|id| format!("/{}", flight_entity(id, schema::EVENTS))),
     );
-    let meta = Tabs::new(ids.iter().map(|id| {
+    let mut tabs = vec![ContainerLike::from(events)];
+    tabs.extend(ids.iter().map(|id| {
         ContainerLike::from(
             TextDocumentView::new(format!("{id}: metadata"))
                 .with_origin(format!("/{}", flight_entity(id, schema::META))),
         )
     }));
-    let right = Vertical::new([
-        ContainerLike::from(yaw),
-        ContainerLike::from(signals),
-        ContainerLike::from(Tabs::new([
-            ContainerLike::from(events),
-            ContainerLike::from(meta),
+    Tabs::new(tabs)
+}
+
+/// What a flight's recording holds beyond the map and the signals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Views {
+    /// Camera frames (and attention overlays).
+    pub camera: bool,
+    /// The network input and the VAE reconstruction.
+    pub network: bool,
+}
+
+/// Panels tucked away and the time cursor following the data, so a file opens on the
+/// whole flight.
+fn finish(root: impl Into<ContainerLike>) -> Blueprint {
+    Blueprint::new(root)
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(
+            TimePanel::new()
+                .with_state(PanelState::Collapsed)
+                .with_timeline(schema::TIMELINE_SIM)
+                .with_play_state(PlayState::Following),
+        )
+}
+
+/// The layout of one flight: the map on the left; the camera with its attention overlay,
+/// the network views, yaw rates, signals and events on the right.
+pub fn flight_blueprint(id: &str, views: Views) -> Blueprint {
+    let ids = [id.to_string()];
+    let signals = Horizontal::new([
+        ContainerLike::from(
+            TimeSeriesView::new("Clearance to the nearest obstacle (m)")
+                .with_origin(format!("/{}", flight_entity(id, schema::CLEARANCE))),
+        ),
+        ContainerLike::from(
+            TimeSeriesView::new("Distance flown (m)")
+                .with_origin(format!("/{}", flight_entity(id, schema::DISTANCE))),
+        ),
+    ]);
+    let mut rows = Vec::new();
+    let mut shares = Vec::new();
+    if views.camera {
+        let mut top = vec![ContainerLike::from(camera_view(id))];
+        if views.network {
+            top.push(ContainerLike::from(network_view(id)));
+        }
+        rows.push(ContainerLike::from(Horizontal::new(top)));
+        shares.push(0.35);
+    }
+    rows.push(ContainerLike::from(yaw_view(
+        "Yaw rate (deg/s): agent, pilot, executed; pilot in control".into(),
+        &ids,
+    )));
+    rows.push(ContainerLike::from(signals));
+    rows.push(ContainerLike::from(events_and_meta(&ids)));
+    shares.extend([0.25, 0.15, 0.25]);
+    let right = Vertical::new(rows).with_row_shares(shares);
+    finish(
+        Horizontal::new([
+            ContainerLike::from(map_view(&ids)),
+            ContainerLike::from(right),
+        ])
+        .with_column_shares([0.5, 0.5]),
+    )
+}
+
+/// The layout of a comparison: on top the shared map, all commands on one time axis and
+/// the summary table; below, one column per flight with its camera and yaw plot.
+pub fn compare_blueprint(ids: &[String]) -> Blueprint {
+    let all_commands = TimeSeriesView::new("All commands (deg/s)")
+        .with_origin("/")
+        .with_contents(ids.iter().flat_map(|id| {
+            [
+                format!("/{}", flight_entity(id, schema::YAW_AGENT)),
+                format!("/{}", flight_entity(id, schema::YAW_EXECUTED)),
+            ]
+        }));
+    let summary =
+        TextDocumentView::new("Summary").with_origin(format!("/{}", schema::COMPARE_SUMMARY));
+    let top = Horizontal::new([
+        ContainerLike::from(map_view(ids)),
+        ContainerLike::from(Vertical::new([
+            ContainerLike::from(all_commands),
+            ContainerLike::from(Tabs::new([
+                ContainerLike::from(summary),
+                ContainerLike::from(events_and_meta(ids)),
+            ])),
         ])),
     ])
-    .with_row_shares([0.4, 0.25, 0.35]);
-    Blueprint::new(
-        Horizontal::new([ContainerLike::from(map), ContainerLike::from(right)])
-            .with_column_shares([0.55, 0.45]),
+    .with_column_shares([0.55, 0.45]);
+    let columns = Horizontal::new(ids.iter().map(|id| {
+        ContainerLike::from(Vertical::new([
+            ContainerLike::from(camera_view(id)),
+            ContainerLike::from(yaw_view(
+                format!("{id}: yaw rate (deg/s)"),
+                std::slice::from_ref(id),
+            )),
+        ]))
+    }));
+    finish(
+        Vertical::new([ContainerLike::from(top), ContainerLike::from(columns)])
+            .with_row_shares([0.55, 0.45]),
     )
 }

@@ -1,7 +1,7 @@
 //! Colours used in recordings, so that every view agrees.
 
 /// Agent in control (blue).
-pub const AGENT: [u8; 3] = [66, 135, 245];
+pub const AGENT: [u8; 3] = [80, 170, 255];
 /// Pilot in control (orange).
 pub const PILOT: [u8; 3] = [255, 140, 0];
 /// Executed command (white-grey).
@@ -9,9 +9,9 @@ pub const EXECUTED: [u8; 3] = [220, 220, 220];
 /// Failures (red).
 pub const FAILURE: [u8; 3] = [230, 30, 30];
 /// Water outline.
-pub const WATER: [u8; 3] = [60, 150, 220];
+pub const WATER: [u8; 3] = [70, 110, 160];
 /// Centerline.
-pub const CENTERLINE: [u8; 3] = [120, 190, 240];
+pub const CENTERLINE: [u8; 3] = [60, 80, 110];
 /// Branches.
 pub const BRANCH: [u8; 3] = [150, 90, 40];
 /// Trunks.

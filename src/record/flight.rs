@@ -10,11 +10,16 @@ use serde::Serialize;
 
 use super::RecordError;
 use super::colors;
+use super::images::ImageWriter;
 use super::map::map_xy;
 use super::schema::{self, flight_entity};
 use crate::camera::Frame;
 use crate::episode::{Event, StepRecord, Summary};
 use crate::pilot::Control;
+use crate::policy::Explanation;
+
+/// Length of the frustum lines drawn on the map, m.
+const FRUSTUM_M: f32 = 8.0;
 
 /// Rows buffered before a bulk write (10 steps = 1 s of sim time at 10 Hz).
 const FLUSH_ROWS: usize = 10;
@@ -50,22 +55,30 @@ impl Series {
     }
 }
 
+/// Buffered UAV rows: times, steps, map positions, colours.
+type UavRows = (Vec<f64>, Vec<i64>, Vec<[f32; 2]>, Vec<[u8; 3]>);
+
 /// Records one flight into an open recording.
 pub struct FlightRecorder<'r> {
     rec: &'r RecordingStream,
     id: String,
     series: Vec<(String, Series)>,
-    uav: (Vec<f64>, Vec<i64>, Vec<[f32; 2]>, Vec<[u8; 3]>),
+    uav: UavRows,
+    frustums: Vec<[[f32; 2]; 3]>,
+    images: Option<ImageWriter>,
+    hfov_deg: f32,
     spans: Vec<(Control, Vec<[f32; 2]>)>,
     rows: usize,
 }
 
 impl<'r> FlightRecorder<'r> {
-    /// Starts flight `id`, logging its metadata (any serialisable description) and series styles.
+    /// Starts flight `id`, logging its metadata (any serialisable description) and series
+    /// styles; `hfov_deg` is the camera's horizontal field of view (for the map's frustum).
     pub fn new(
         rec: &'r RecordingStream,
         id: &str,
         meta: &impl Serialize,
+        hfov_deg: f32,
     ) -> Result<Self, RecordError> {
         let e = |leaf| flight_entity(id, leaf);
         let json =
@@ -109,14 +122,28 @@ impl<'r> FlightRecorder<'r> {
                 .map(|(leaf, ..)| (e(leaf), Series::default()))
                 .collect(),
             uav: Default::default(),
+            frustums: Vec::new(),
+            images: None,
+            hfov_deg,
             spans: Vec::new(),
             rows: 0,
         })
     }
 
-    /// Adds one step (the frame is accepted for the camera views).
-    pub fn record(&mut self, r: &StepRecord, _frame: Option<&Frame>) -> Result<(), RecordError> {
+    /// Adds one step with what the camera saw and how the controller explained its command.
+    pub fn record(
+        &mut self,
+        r: &StepRecord,
+        frame: Option<&Frame>,
+        explanation: Option<&Explanation>,
+    ) -> Result<(), RecordError> {
         let (t, k) = (r.t_s, r.step);
+        if let Some(frame) = frame {
+            let writer = self
+                .images
+                .get_or_insert_with(|| ImageWriter::new(self.rec, &self.id));
+            writer.push(t, k, frame, explanation)?;
+        }
         let values = [
             r.agent_dps,
             r.pilot_dps,
@@ -143,6 +170,15 @@ impl<'r> FlightRecorder<'r> {
         self.uav.1.push(k as i64);
         self.uav.2.push(xy);
         self.uav.3.push(colour);
+        let h = r.heading_deg.to_radians();
+        let half = (self.hfov_deg * 0.5).to_radians();
+        let ray = |a: f32| {
+            map_xy(
+                r.position[0] + FRUSTUM_M * a.cos(),
+                r.position[1] + FRUSTUM_M * a.sin(),
+            )
+        };
+        self.frustums.push([ray(h + half), xy, ray(h - half)]);
         match self.spans.last_mut() {
             Some((c, pts)) if *c == r.control => pts.push(xy),
             _ => {
@@ -161,7 +197,7 @@ impl<'r> FlightRecorder<'r> {
             self.log_event(r, event)?;
         }
         self.rows += 1;
-        if self.rows % FLUSH_ROWS == 0 {
+        if self.rows.is_multiple_of(FLUSH_ROWS) {
             self.flush()?;
         }
         Ok(())
@@ -203,13 +239,21 @@ impl<'r> FlightRecorder<'r> {
         let (times, steps, xy, colours) = &mut self.uav;
         if !times.is_empty() {
             self.rec.send_columns(
+                flight_entity(&self.id, schema::FRUSTUM),
+                [
+                    TimeColumn::new_duration_secs(schema::TIMELINE_SIM, times.iter().copied()),
+                    TimeColumn::new_sequence(schema::TIMELINE_STEP, steps.iter().copied()),
+                ],
+                LineStrips2D::new(self.frustums.drain(..)).columns_of_unit_batches()?,
+            )?;
+            self.rec.send_columns(
                 flight_entity(&self.id, schema::UAV),
                 [
                     TimeColumn::new_duration_secs(schema::TIMELINE_SIM, times.drain(..)),
                     TimeColumn::new_sequence(schema::TIMELINE_STEP, steps.drain(..)),
                 ],
                 Points2D::new(xy.drain(..))
-                    .with_colors(colours.drain(..).collect::<Vec<_>>())
+                    .with_colors(std::mem::take(colours))
                     .columns_of_unit_batches()?,
             )?;
         }
@@ -219,6 +263,9 @@ impl<'r> FlightRecorder<'r> {
     /// Writes what is buffered, the whole path (coloured by who flew) and the failure markers.
     pub fn finish(mut self, summary: &Summary) -> Result<(), RecordError> {
         self.flush()?;
+        if let Some(images) = self.images.take() {
+            images.finish()?;
+        }
         self.rec.log_static(
             flight_entity(&self.id, schema::PATH),
             &LineStrips2D::new(self.spans.iter().map(|(_, p)| p.clone()))
@@ -226,8 +273,14 @@ impl<'r> FlightRecorder<'r> {
                     Control::Agent => colors::AGENT,
                     Control::Pilot => colors::PILOT,
                 }))
-                .with_radii([0.15])
+                .with_radii([0.7])
                 .with_draw_order(5.0),
+        )?;
+        let json =
+            serde_json::to_string(summary).map_err(|err| RecordError::Meta(err.to_string()))?;
+        self.rec.log_static(
+            flight_entity(&self.id, schema::SUMMARY),
+            &TextDocument::new(json),
         )?;
         let f = &summary.failures;
         self.rec.log_static(

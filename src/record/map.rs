@@ -29,7 +29,7 @@ pub fn log_map(rec: &RecordingStream, world: &World) -> RecordingStreamResult<()
         schema::MAP_WATER,
         &LineStrips2D::new([bank(1.0), bank(-1.0)])
             .with_colors([colors::WATER])
-            .with_radii([0.25]),
+            .with_radii([0.12]),
     )?;
     let centre: Vec<[f32; 2]> = r.points[r.flown_range()]
         .iter()

@@ -3,14 +3,18 @@
 
 mod blueprint;
 mod colors;
+mod compare;
 mod file;
 mod flight;
+mod images;
 mod map;
 pub mod schema;
 
-pub use blueprint::flights_blueprint;
+pub use blueprint::{Views, compare_blueprint, flight_blueprint};
+pub use compare::{log_summary_table, summary_table};
 pub use file::{OutputError, PendingFile};
 pub use flight::FlightRecorder;
+pub use images::{ImageWriter, heatmap_png, jpeg};
 pub use map::{log_map, map_xy};
 
 use std::path::{Path, PathBuf};
@@ -29,6 +33,9 @@ pub enum RecordError {
     /// Data could not be serialised.
     #[error("recording data: {0}")]
     Serialize(#[from] rerun::SerializationError),
+    /// An image could not be encoded.
+    #[error("encoding images: {0}")]
+    Encode(String),
     /// Metadata could not be serialised.
     #[error("recording metadata: {0}")]
     Meta(String),
@@ -59,6 +66,12 @@ impl RrdFile {
         let stream = rerun::RecordingStreamBuilder::new(schema::APP_ID)
             .with_blueprint(blueprint)
             .save(file.partial_path())?;
+        // Write the layout first, so that a viewer opening the file (or a cut copy of it)
+        // lays it out from the first frame.
+        stream.flush_blocking().map_err(|e| RecordError::Flush {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
         Ok(Self { stream, file })
     }
 

@@ -55,5 +55,22 @@ pub const DISTANCE: &str = "signals/distance";
 pub const CLEARANCE: &str = "signals/clearance";
 /// Takeover, hand-back, failure and success events.
 pub const EVENTS: &str = "events";
+/// The flight's outcome (`episode::Summary` as JSON in a text document, static).
+pub const SUMMARY: &str = "summary";
 /// Metadata to re-simulate the flight (JSON in a text document, static).
 pub const META: &str = "meta";
+/// The camera's view: the frame (JPEG) with overlays under it.
+pub const CAMERA: &str = "camera";
+/// Camera frame, JPEG-encoded.
+pub const CAMERA_FRAME: &str = "camera/frame";
+/// Grad-CAM (or the ridge's window contributions) as a translucent overlay on the frame.
+pub const CAMERA_ATTENTION: &str = "camera/attention";
+/// The network's 64×64 input.
+pub const NETWORK_INPUT: &str = "network/input";
+/// The VAE's reconstruction of the input.
+pub const NETWORK_RECONSTRUCTION: &str = "network/reconstruction";
+/// The UAV's camera frustum on the map.
+pub const FRUSTUM: &str = "uav/frustum";
+
+/// Summary table of a comparison (markdown, static).
+pub const COMPARE_SUMMARY: &str = "compare/summary";

@@ -94,7 +94,10 @@ impl River {
         }
 
         let (w_lo, w_hi) = params.width_m;
-        let phases: [f32; 2] = [rng.random_range(0.0..6.283), rng.random_range(0.0..6.283)];
+        let phases: [f32; 2] = [
+            rng.random_range(0.0..std::f32::consts::TAU),
+            rng.random_range(0.0..std::f32::consts::TAU),
+        ];
         let w_base = rng.random_range(w_lo + 0.3 * (w_hi - w_lo)..w_lo + 0.7 * (w_hi - w_lo));
         let w_amp = 0.5
             * (w_hi - w_lo)
@@ -109,7 +112,7 @@ impl River {
             .collect();
 
         let corridor_half_m = params.corridor_half_m;
-        let phase: f32 = rng.random_range(0.0..6.283);
+        let phase: f32 = rng.random_range(0.0..std::f32::consts::TAU);
         let corridor_offset = (0..n)
             .map(|i| {
                 let room = (width[i] * 0.5 - corridor_half_m - 1.5).max(0.0);

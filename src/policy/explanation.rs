@@ -1,0 +1,29 @@
+//! How a controller explains one decision: its processing time, where it looked, and (for
+//! the VAE) what it reconstructed.
+
+use crate::camera::Frame;
+
+/// A map of non-negative weights over an image, row-major, top row first, in [0, 1].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Heatmap {
+    /// Width, cells.
+    pub width: u32,
+    /// Height, cells.
+    pub height: u32,
+    /// `width × height` values in [0, 1].
+    pub values: Vec<f32>,
+}
+
+/// A controller's account of its last command.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Explanation {
+    /// Time to compute the command from the frame, features and resizing included, ms.
+    pub processing_ms: f32,
+    /// Where the controller looked: Grad-CAM for the networks, window contributions for the
+    /// ridge controller (any resolution; shown stretched over the camera frame).
+    pub attention: Option<Heatmap>,
+    /// The network's input image (64×64).
+    pub input: Option<Frame>,
+    /// The VAE's reconstruction of its input.
+    pub reconstruction: Option<Frame>,
+}
