@@ -1,14 +1,33 @@
-//! The UAV's forward camera.
+//! The UAV's forward camera: a wgpu renderer (WGSL shaders in `shaders/`) that draws a world
+//! headless from the UAV's pose, with per-pixel labels, a top-down map view and the
+//! network's downsampled input. Knows nothing of controllers, recordings or the command line.
 
+mod camera;
+mod downsample;
+mod error;
 mod frame;
+mod frustum;
+mod gpu;
+mod label;
+mod lightmap;
+mod noise;
+mod params;
+mod pipelines;
+mod readback;
+mod scene;
+mod sensor;
+mod shadow;
+mod uniforms;
+mod unit_mesh;
+mod valley;
+mod vegetation;
+mod view;
 
+pub use camera::{Camera, Capture};
+pub use downsample::{NETWORK_INPUT_PX, downsample, network_input};
+pub use error::CameraError;
 pub use frame::Frame;
-
-use crate::flight::FlightState;
-use crate::world::World;
-
-/// Anything that turns the UAV's pose into a camera frame.
-pub trait Sensor {
-    /// Renders what the camera sees from `state`.
-    fn observe(&mut self, world: &World, state: &FlightState) -> Frame;
-}
+pub use gpu::Gpu;
+pub use label::{Label, LabelImage};
+pub use params::CameraParams;
+pub use sensor::Sensor;

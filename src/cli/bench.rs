@@ -3,7 +3,9 @@
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
-use rivernav::episode::{Episode, EpisodeConfig, OnFailure};
+use rivernav::camera::{Camera, CameraParams};
+use rivernav::episode::{Episode, EpisodeConfig, OnFailure, spawn_state};
+use rivernav::flight::FlightParams;
 use rivernav::pilot::{Pilot, PilotProfile};
 use rivernav::policy::Straight;
 use rivernav::world::{TRAINING_MAPS, World, resolve};
@@ -14,6 +16,19 @@ use serde_json::json;
 pub enum BenchCommand {
     /// Control steps per second of the simulation core on one thread.
     Sim(SimArgs),
+    /// Camera frames per second at 320×240, including readback, and the adapter.
+    Camera(CameraArgs),
+}
+
+/// Flags of `bench camera`.
+#[derive(Debug, Args)]
+pub struct CameraArgs {
+    /// Frames to time (one view per submission; as many again in batches of 8).
+    #[arg(long, default_value_t = 2000)]
+    frames: u32,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Flags of `bench sim`.
@@ -34,6 +49,7 @@ pub struct SimArgs {
 pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Sim(a) => sim(a),
+        BenchCommand::Camera(a) => camera(a),
     }
 }
 
@@ -94,6 +110,40 @@ fn sim(args: &SimArgs) -> anyhow::Result<()> {
         println!("  flight + failure checks  {flight:>12.0} steps/s");
         println!("  with the expert planner  {expert:>12.0} steps/s");
         println!("  world generation (map5)  {gen_ms:>12.1} ms");
+    }
+    Ok(())
+}
+
+/// Flies the camera down map5 (0.2 m per frame, as at 2 m/s and 10 Hz) and times the frames.
+fn camera(args: &CameraArgs) -> anyhow::Result<()> {
+    let world = World::generate(&resolve("map5")?);
+    let mut cam = Camera::new(CameraParams::default())?;
+    let flight = FlightParams::default();
+    let states: Vec<_> = (0..args.frames.max(1))
+        .map(|i| spawn_state(&world, (i as f32 * 0.2) % world.river.length_m, &flight))
+        .collect();
+    cam.render(&world, &states[0])?; // builds the scene and its shadow map
+    let started = Instant::now();
+    for s in &states {
+        cam.render(&world, s)?;
+    }
+    let fps = states.len() as f64 / started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    for batch in states.chunks(8) {
+        cam.render_batch(&world, batch)?;
+    }
+    let batch_fps = states.len() as f64 / started.elapsed().as_secs_f64();
+    let adapter = cam.gpu().adapter_name();
+    let (w, h) = (cam.params().width, cam.params().height);
+    if args.json {
+        println!(
+            "{}",
+            json!({"fps": fps, "batch8_fps": batch_fps, "adapter": adapter, "width": w, "height": h, "frames": states.len()})
+        );
+    } else {
+        println!("bench camera ({w}×{h}, map5, readback included) on {adapter}");
+        println!("  one view per submission  {fps:>9.0} frames/s");
+        println!("  8 views per submission   {batch_fps:>9.0} frames/s");
     }
     Ok(())
 }

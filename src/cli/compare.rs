@@ -6,9 +6,10 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use clap::Args;
 use rivernav::inspect::Merge;
-use rivernav::record::{RrdFile, compare_blueprint, log_map, log_summary_table, summary_table};
+use rivernav::policy::load_controller;
+use rivernav::record::{RrdFile, compare_blueprint, log_summary_table, summary_table};
 
-use super::fly::{FlightOpts, Flown, check_min_distance, controller, print_summary, summary_json};
+use super::fly::{FlightOpts, Flown, Setup, check_min_distance, print_summary, summary_json};
 
 /// Flags of `compare`.
 #[derive(Debug, Args)]
@@ -29,6 +30,30 @@ pub struct CompareArgs {
     json: bool,
 }
 
+/// Flies each controller from the same start into one comparison recording at `out`.
+pub fn fly_comparison(
+    setup: &Setup,
+    names: &[&str],
+    out: &std::path::Path,
+    quiet: bool,
+) -> anyhow::Result<Vec<Flown>> {
+    let ids: Vec<String> = names.iter().map(|n| setup.flight_id(Some(n))).collect();
+    let rrd = RrdFile::create(out, compare_blueprint(&ids))?;
+    setup.log_map(&rrd.stream)?;
+    let mut flown: Vec<Flown> = Vec::new();
+    for name in names {
+        flown.push(setup.fly(Some(name), None, Some(&rrd.stream), None, quiet)?);
+    }
+    let rows: Vec<_> = flown
+        .iter()
+        .map(|f| (f.id.clone(), f.summary.clone()))
+        .collect();
+    let title = format!("{} on {} from the same start", names.join(", "), setup.map);
+    log_summary_table(&rrd.stream, &title, &rows)?;
+    rrd.finish()?;
+    Ok(flown)
+}
+
 /// Runs `compare`.
 pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     if !args.files.is_empty() {
@@ -44,23 +69,10 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
         bail!("--controllers is empty: name at least one controller");
     }
     for n in &names {
-        controller(n)?;
+        load_controller(n, None)?;
     }
     let setup = args.flight.setup()?;
-    let ids: Vec<String> = names.iter().map(|n| setup.flight_id(Some(n))).collect();
-    let rrd = RrdFile::create(&args.out, compare_blueprint(&ids))?;
-    log_map(&rrd.stream, &setup.world)?;
-    let mut flown: Vec<Flown> = Vec::new();
-    for name in &names {
-        flown.push(setup.fly(Some(name), Some(&rrd.stream), None, args.json)?);
-    }
-    let rows: Vec<_> = flown
-        .iter()
-        .map(|f| (f.id.clone(), f.summary.clone()))
-        .collect();
-    let title = format!("{} on {} from the same start", args.controllers, setup.map);
-    log_summary_table(&rrd.stream, &title, &rows)?;
-    rrd.finish()?;
+    let flown = fly_comparison(&setup, &names, &args.out, args.json)?;
     if args.json {
         let list: Vec<_> = flown.iter().map(|f| summary_json(f, &setup.map)).collect();
         println!("{}", serde_json::to_string(&list)?);

@@ -9,11 +9,12 @@ use anyhow::{Context, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rerun::RecordingStream;
+use rivernav::camera::{Camera, CameraParams};
 use rivernav::episode::{Episode, EpisodeConfig, FlightMeta, OnFailure, Start, Summary};
 use rivernav::failure::FailureRules;
 use rivernav::flight::FlightParams;
 use rivernav::pilot::{Pilot, PilotProfile};
-use rivernav::policy::{Controller, Straight};
+use rivernav::policy::load_controller;
 use rivernav::record::{FlightRecorder, PendingFile, RrdFile, Views, flight_blueprint, log_map};
 use rivernav::world::{World, resolve};
 use serde_json::json;
@@ -55,9 +56,14 @@ pub struct FlightOpts {
 pub struct FlyArgs {
     #[command(flatten)]
     flight: FlightOpts,
-    /// Controller flying the UAV: straight (holds 0 deg/s). With --pilot, the pilot watches it.
+    /// Controller flying the UAV: straight (holds 0 deg/s), ridge, e2e or vae (shipped
+    /// weights unless --weights). With --pilot, the pilot watches it and takes over.
     #[arg(long)]
     controller: Option<String>,
+    /// Weights to fly instead of the shipped ones (for vae: the MLP head; its encoder
+    /// `vae.safetensors` is taken from the same folder when there is one).
+    #[arg(long, requires = "controller")]
+    weights: Option<PathBuf>,
     /// Write a Rerun recording here (.rrd).
     #[arg(long)]
     record: Option<PathBuf>,
@@ -79,6 +85,8 @@ pub struct DemoArgs {
 
 /// A validated world and configuration, ready to fly any number of flights.
 pub struct Setup {
+    /// The forward camera, created on first use.
+    pub camera: std::cell::RefCell<Option<Camera>>,
     /// The map as given.
     pub map: String,
     /// The world.
@@ -87,17 +95,6 @@ pub struct Setup {
     pub config: EpisodeConfig,
     /// The pilot, if any.
     pub pilot: Option<PilotProfile>,
-}
-
-/// The controllers rivernav can fly.
-pub const CONTROLLERS: &str = "straight";
-
-/// Builds a controller by name.
-pub fn controller(name: &str) -> anyhow::Result<Box<dyn Controller>> {
-    match name {
-        "straight" => Ok(Box::new(Straight { yaw_rate_dps: 0.0 })),
-        other => bail!("unknown controller '{other}': available: {CONTROLLERS}"),
-    }
 }
 
 impl FlightOpts {
@@ -143,6 +140,7 @@ impl FlightOpts {
             },
         };
         Ok(Setup {
+            camera: Default::default(),
             map: self.map.clone(),
             world: World::generate(&spec),
             config,
@@ -162,6 +160,23 @@ pub struct Flown {
 }
 
 impl Setup {
+    /// The camera (created on first use; a clear error names the missing driver).
+    pub fn camera(&self) -> anyhow::Result<std::cell::RefMut<'_, Camera>> {
+        let mut slot = self.camera.borrow_mut();
+        if slot.is_none() {
+            *slot = Some(Camera::new(CameraParams::default())?);
+        }
+        Ok(std::cell::RefMut::map(slot, |c| {
+            c.as_mut().expect("created above")
+        }))
+    }
+
+    /// Logs the map, with its rendered top-down view, into a recording.
+    pub fn log_map(&self, rec: &RecordingStream) -> anyhow::Result<()> {
+        let topdown = self.camera()?.topdown(&self.world, 2048)?;
+        log_map(rec, &self.world, Some(&topdown))?;
+        Ok(())
+    }
     /// The flight id for a controller (or the pilot flying alone).
     pub fn flight_id(&self, controller: Option<&str>) -> String {
         controller
@@ -175,6 +190,7 @@ impl Setup {
     pub fn fly(
         &self,
         controller_name: Option<&str>,
+        weights: Option<&Path>,
         rec: Option<&RecordingStream>,
         jsonl: Option<&mut dyn Write>,
         quiet: bool,
@@ -184,24 +200,34 @@ impl Setup {
             (None, None) => Some(PilotProfile::expert()),
             (p, _) => p.clone(),
         };
+        let loaded = controller_name
+            .map(|n| load_controller(n, weights))
+            .transpose()?;
         let meta = FlightMeta {
             rivernav_version: rivernav::VERSION.into(),
             map: self.map.clone(),
             map_spec: self.world.spec.clone(),
             config: self.config.clone(),
             controller: controller_name.map(str::to_string),
-            weights_sha256: None,
+            weights_sha256: loaded.as_ref().and_then(|l| l.weights_sha256.clone()),
             pilot: pilot.clone(),
         };
+        // The camera renders whenever a controller needs to see or a recording shows frames.
+        let needs_camera = rec.is_some() || controller_name.is_some_and(|n| n != "straight");
+        let mut camera = needs_camera.then(|| self.camera()).transpose()?;
         let mut episode = Episode::new(&self.world, self.config.clone());
+        if let Some(cam) = camera.as_mut() {
+            episode = episode.with_sensor(&mut **cam);
+        }
         if let Some(p) = pilot {
             episode = episode.with_pilot(Pilot::new(p, self.config.seed));
         }
-        if let Some(name) = controller_name {
-            episode = episode.with_agent(controller(name)?);
+        if let Some(l) = loaded {
+            episode = episode.with_agent(l.controller);
         }
+        let hfov = CameraParams::default().hfov_deg;
         let mut recorder = rec
-            .map(|r| FlightRecorder::new(r, &id, &meta, 90.0))
+            .map(|r| FlightRecorder::new(r, &id, &meta, hfov))
             .transpose()?;
         let mut jsonl = jsonl;
 
@@ -231,6 +257,10 @@ impl Setup {
         let wall_s = started.elapsed().as_secs_f64();
         bar.finish_and_clear();
         let summary = episode.summary().clone();
+        drop(episode);
+        if let Some(e) = camera.as_mut().and_then(|c| c.take_error()) {
+            return Err(e).context("the camera failed during the flight");
+        }
         if let Some(r) = recorder {
             r.finish(&summary)?;
         }
@@ -239,6 +269,14 @@ impl Setup {
             summary,
             wall_s,
         })
+    }
+}
+
+/// The views a flight's recording shows: the camera always; network views for networks.
+pub fn views(controller: Option<&str>) -> Views {
+    Views {
+        camera: true,
+        network: matches!(controller, Some("e2e" | "vae")),
     }
 }
 
@@ -348,20 +386,21 @@ impl StepLog {
 pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
     let setup = args.flight.setup()?;
     if let Some(name) = &args.controller {
-        controller(name)?;
+        load_controller(name, args.weights.as_deref())?;
     }
     let id = setup.flight_id(args.controller.as_deref());
     let rrd = args
         .record
         .as_deref()
-        .map(|p| RrdFile::create(p, flight_blueprint(&id, Views::default())))
+        .map(|p| RrdFile::create(p, flight_blueprint(&id, views(args.controller.as_deref()))))
         .transpose()?;
     let mut log = args.log.as_deref().map(StepLog::create).transpose()?;
     if let Some(f) = &rrd {
-        log_map(&f.stream, &setup.world)?;
+        setup.log_map(&f.stream)?;
     }
     let flown = setup.fly(
         args.controller.as_deref(),
+        args.weights.as_deref(),
         rrd.as_ref().map(|f| &f.stream),
         log.as_mut().map(|l| &mut l.writer as &mut dyn Write),
         args.json,
@@ -387,13 +426,14 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
     check_min_distance(std::slice::from_ref(&flown), args.flight.min_distance)
 }
 
-/// `rivernav demo`: the expert flies map3; the recording goes to `recordings/demo.rrd`.
+/// `rivernav demo`: the controllers fly novel1 from one start under the expert's
+/// supervision into `recordings/demo.rrd`, which then opens in the embedded viewer.
 pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let setup = FlightOpts {
-        map: "map3".into(),
+        map: "novel1".into(),
         pilot: Some("expert".into()),
         seed: 7,
         height: 5.0,
@@ -404,15 +444,41 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
         min_distance: None,
     }
     .setup()?;
-    let rrd = RrdFile::create(&args.out, flight_blueprint("expert", Views::default()))?;
-    log_map(&rrd.stream, &setup.world)?;
-    let flown = setup.fly(None, Some(&rrd.stream), None, false)?;
-    rrd.finish()?;
-    print_summary(&flown, &setup.map);
+    let names: Vec<&str> = DEMO_CONTROLLERS.to_vec();
+    let flown = super::compare::fly_comparison(&setup, &names, &args.out, false)?;
+    for f in &flown {
+        print_summary(f, &setup.map);
+    }
+    let shown = args.out.display();
+    open_in_viewer(&args.out, &format!("demo recording: {shown}"))
+}
+
+/// The controllers the demo compares.
+const DEMO_CONTROLLERS: [&str; 3] = ["ridge", "e2e", "vae"];
+
+/// Opens a recording in the embedded viewer, or says how to when there is no display.
+#[cfg(feature = "viewer")]
+fn open_in_viewer(path: &Path, what: &str) -> anyhow::Result<()> {
+    if !rivernav::inspect::has_display() {
+        println!(
+            "{what}
+no display here: open it with `rivernav view {}` on a machine with one",
+            path.display()
+        );
+        return Ok(());
+    }
+    println!("{what} (opening the viewer)");
+    rivernav::inspect::view(&[path.to_path_buf()], &Default::default())?;
+    Ok(())
+}
+
+/// Says how to open a recording (this build has no viewer).
+#[cfg(not(feature = "viewer"))]
+fn open_in_viewer(path: &Path, what: &str) -> anyhow::Result<()> {
     println!(
-        "  recording     {} (open with: rivernav view {})",
-        args.out.display(),
-        args.out.display()
+        "{what}
+this build has no viewer: open it with `rerun {}` (pip install rerun-sdk==0.36.3)",
+        path.display()
     );
     Ok(())
 }

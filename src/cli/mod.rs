@@ -4,6 +4,9 @@ mod bench;
 mod compare;
 mod fly;
 mod maps;
+mod snapshot;
+mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +29,12 @@ enum Command {
     /// Fly several controllers from the same start into one side-by-side recording, or
     /// merge flights from existing recordings.
     Compare(compare::CompareArgs),
+    /// Write the camera frame at a point of a map (and the top-down map) as PNG.
+    Snapshot(snapshot::SnapshotArgs),
+    /// Open recordings in the embedded Rerun viewer, laid out.
+    View(view::ViewArgs),
+    /// Train a network or the ridge model on simulated expert data; writes safetensors + JSON.
+    Train(train::TrainArgs),
     /// Benchmarks (run them in release mode).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -38,6 +47,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Fly(a) => fly::run(&a),
         Command::Demo(a) => fly::demo(&a),
         Command::Compare(a) => compare::run(&a),
+        Command::Snapshot(a) => snapshot::run(&a),
+        Command::View(a) => view::run(&a),
+        Command::Train(a) => train::run(&a),
         Command::Bench(b) => bench::run(&b),
     }
 }

@@ -1,8 +1,46 @@
 //! Controllers: from what the camera sees to a yaw-rate command.
 
+mod bench;
+mod demos;
+mod e2e_controller;
 mod explanation;
+mod fast;
+pub mod features;
+mod gradcam;
+mod mlp_head;
+mod net_input;
+mod registry;
+mod resnet8;
+mod ridge;
+mod ridge_file;
+mod train;
+mod vae;
+mod vae_controller;
+mod weights;
 
+pub use ridge::{
+    LambdaScore, RidgeController, RidgeError, RidgeFit, RidgeFitParams, RidgeModel, log_spaced,
+};
+pub use ridge_file::{RidgeFile, RidgeMeta};
+
+pub use bench::{
+    BenchStats, TrainingThroughput, bench_candle_ms, bench_controller, bench_e2e_ms,
+    bench_training, bench_vae_ms, synthetic_frames,
+};
+pub use demos::{DemoParams, Sample, collect_demos, collect_views};
+pub use e2e_controller::E2eController;
 pub use explanation::{Explanation, Heatmap};
+pub use gradcam::{GradCam, grad_cam_at, resnet8_grad_cam, upsample_bilinear, vae_grad_cam};
+pub use mlp_head::{MlpHead, MlpHeadConfig, MlpHeadFast};
+pub use net_input::{INPUT_NORMALISATION, INPUT_PX, input_frame, to_input};
+pub use registry::{CONTROLLER_NAMES, ControllerError, Loaded, assets_dir, load_controller};
+pub use resnet8::{ResNet8, ResNet8Config, ResNet8Fast};
+pub use train::{Progress, TrainConfig, TrainError, train_e2e, train_head, train_vae};
+pub use vae::{BetaVae, VaeConfig, VaeEncoder, VaeEncoderFast, VaeLoss, bce_with_logits_per_image};
+pub use vae_controller::VaeController;
+pub use weights::{
+    EpochLoss, Model, ModelMeta, Network, TrainingData, WeightsError, sha256_file, sidecar_path,
+};
 
 use crate::camera::Frame;
 

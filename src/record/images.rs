@@ -15,7 +15,7 @@ use crate::camera::Frame;
 use crate::policy::{Explanation, Heatmap};
 
 /// JPEG quality of camera frames (1–100).
-pub const FRAME_JPEG_QUALITY: u8 = 70;
+pub const FRAME_JPEG_QUALITY: u8 = 60;
 /// Opacity of the attention overlay.
 pub const ATTENTION_OPACITY: f32 = 0.55;
 

@@ -1,9 +1,13 @@
 //! The top-down map: river outline, centerline and vegetation, logged once as static data.
 
-use rerun::{LineStrips2D, Points2D, RecordingStream, RecordingStreamResult};
+use rerun::{
+    EncodedImage, Image, LineStrips2D, Points2D, RecordingStream, RecordingStreamResult,
+    Transform3D,
+};
 
 use super::colors::{self, srgb};
 use super::schema;
+use crate::camera::Frame;
 use crate::world::{Species, World};
 
 /// A world point in map-image coordinates (x east, y south).
@@ -11,8 +15,37 @@ pub fn map_xy(x: f32, y: f32) -> [f32; 2] {
     [x, -y]
 }
 
-/// Logs the world's map under `map/`.
-pub fn log_map(rec: &RecordingStream, world: &World) -> RecordingStreamResult<()> {
+/// Logs the world's map under `map/`, with the rendered top-down view beneath it when given
+/// (an image covering `World::bounds`, north up).
+pub fn log_map(
+    rec: &RecordingStream,
+    world: &World,
+    topdown: Option<&Frame>,
+) -> RecordingStreamResult<()> {
+    if let Some(img) = topdown {
+        let (lo, hi) = world.bounds;
+        let scale = [
+            (hi.x - lo.x) / img.width as f32,
+            (hi.y - lo.y) / img.height as f32,
+            1.0,
+        ];
+        let corner = map_xy(lo.x, hi.y);
+        rec.log_static(
+            schema::MAP_TOPDOWN,
+            &Transform3D::from_translation_scale([corner[0], corner[1], 0.0], scale),
+        )?;
+        // JPEG keeps a 2048-pixel map at a few hundred kB; fall back to raw pixels.
+        match super::images::jpeg(img) {
+            Ok(bytes) => rec.log_static(
+                schema::MAP_TOPDOWN,
+                &EncodedImage::from_file_contents(bytes).with_draw_order(-10.0),
+            )?,
+            Err(_) => rec.log_static(
+                schema::MAP_TOPDOWN,
+                &Image::from_rgb24(img.rgb.clone(), [img.width, img.height]).with_draw_order(-10.0),
+            )?,
+        }
+    }
     let r = &world.river;
     let range = 0..r.points.len();
     let bank = |side: f32| -> Vec<[f32; 2]> {

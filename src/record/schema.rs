@@ -13,6 +13,8 @@ pub const TIMELINE_STEP: &str = "step";
 
 /// The map seen from above (static).
 pub const MAP: &str = "map";
+/// The rendered top-down view of the whole map.
+pub const MAP_TOPDOWN: &str = "map/topdown";
 /// Water outline: left and right banks.
 pub const MAP_WATER: &str = "map/river/banks";
 /// River centerline.

@@ -1,0 +1,173 @@
+// Shared by every shader (prepended to each module): the per-view globals, lighting, sky,
+// fog, shadows, noise, and the output encoding (tone-mapped colour, label in alpha).
+// `Globals` must match `src/camera/uniforms.rs` field for field.
+
+struct Globals {
+    clip_from_world: mat4x4<f32>,
+    world_from_clip: mat4x4<f32>,
+    light_clip_from_world: mat4x4<f32>,
+    // xyz: the eye; or, when w = 1 (orthographic), the unit direction towards the viewer.
+    eye: vec4<f32>,
+    // x: pixel size per metre of distance; y: pixel size at any distance (m);
+    // z: distance where the far fade begins (m); w: far distance (m).
+    pixel: vec4<f32>,
+    // xyz: unit vector towards the sun; w: fog density (1/m).
+    sun_dir: vec4<f32>,
+    // rgb: sun radiance; w: exposure.
+    sun_colour: vec4<f32>,
+    ambient: vec4<f32>,
+    sky_zenith: vec4<f32>,
+    sky_horizon: vec4<f32>,
+    // x: 1 to read the shadow map; y: depth bias; z: normal offset (m).
+    shadow: vec4<f32>,
+    // The lightmap's ground rectangle: x = west edge, y = north edge (m), z = 1/width,
+    // w = 1/height (1/m); all 0 while it is being baked.
+    lightmap: vec4<f32>,
+    // ground, bank, water, broadleaf, conifer, birch, bark, bush
+    palette: array<vec4<f32>, 8>,
+};
+
+@group(0) @binding(0) var<uniform> g: Globals;
+@group(0) @binding(1) var shadow_map: texture_depth_2d;
+@group(0) @binding(2) var shadow_sampler: sampler_comparison;
+@group(0) @binding(3) var noise_tex: texture_2d<f32>;
+@group(0) @binding(4) var noise_sampler: sampler;
+@group(0) @binding(5) var lightmap_tex: texture_2d<f32>;
+@group(0) @binding(6) var lightmap_sampler: sampler;
+
+const LABEL_SKY: f32 = 0.0;
+const LABEL_WATER: f32 = 1.0;
+const LABEL_GROUND: f32 = 2.0;
+const LABEL_VEGETATION: f32 = 3.0;
+const LABEL_BRANCH: f32 = 4.0;
+
+const UP: vec3<f32> = vec3<f32>(0.0, 0.0, 1.0);
+
+fn is_ortho() -> bool {
+    return g.eye.w > 0.5;
+}
+
+// Unit vector from `p` towards the viewer.
+fn to_viewer(p: vec3<f32>) -> vec3<f32> {
+    if (is_ortho()) {
+        return g.eye.xyz;
+    }
+    return normalize(g.eye.xyz - p);
+}
+
+fn view_distance(p: vec3<f32>) -> f32 {
+    if (is_ortho()) {
+        return 0.0;
+    }
+    return distance(g.eye.xyz, p);
+}
+
+// Size of one pixel at `p`, m.
+fn pixel_size(p: vec3<f32>) -> f32 {
+    return g.pixel.x * view_distance(p) + g.pixel.y;
+}
+
+// --- noise -------------------------------------------------------------------------------
+// Fetches use explicit mip levels worked out per vertex: implicit derivatives and trilinear
+// filtering cost a software rasteriser several times more.
+
+// Four octaves of smooth noise in [0, 1], coarsest in r, each channel twice as fine as the
+// one before; the pattern repeats every NOISE_TILE_M metres of `xy`.
+const NOISE_TILE_M: f32 = 200.0;
+const NOISE_TEXELS: f32 = 256.0;
+
+fn noise_at(xy: vec2<f32>, lod: f32) -> vec4<f32> {
+    return textureSampleLevel(noise_tex, noise_sampler, xy * (1.0 / NOISE_TILE_M), lod);
+}
+
+// The mip level for noise at `xy * scale` on a surface at `p` facing `n`, so that a texel
+// is about a pixel (seen obliquely, a pixel covers more of the surface).
+fn noise_lod(p: vec3<f32>, n: vec3<f32>, scale: f32) -> f32 {
+    let facing = max(abs(dot(to_viewer(p), n)), 0.08);
+    let footprint = pixel_size(p) / facing;
+    let texel = NOISE_TILE_M / NOISE_TEXELS / scale;
+    return clamp(log2(footprint / texel), 0.0, 8.0);
+}
+
+// The baked ground under `xy`: rgb albedo, a the sunlight reaching the ground (over the
+// river: the water surface). The albedo is stored as its square root, for precision.
+fn ground_at(xy: vec2<f32>) -> vec4<f32> {
+    let uv = vec2<f32>((xy.x - g.lightmap.x) * g.lightmap.z, (g.lightmap.y - xy.y) * g.lightmap.w);
+    let t = textureSampleLevel(lightmap_tex, lightmap_sampler, uv, 0.0);
+    return vec4<f32>(t.rgb * t.rgb, t.a);
+}
+
+// --- light -------------------------------------------------------------------------------
+
+// 1 where the sun reaches `p` (with normal `n`), 0 in a shadow; 2×2 filtered.
+fn sunlit(p: vec3<f32>, n: vec3<f32>) -> f32 {
+    if (g.shadow.x < 0.5) {
+        return 1.0;
+    }
+    let q = g.light_clip_from_world * vec4<f32>(p + n * g.shadow.z, 1.0);
+    let uv = vec2<f32>(q.x * 0.5 + 0.5, 0.5 - q.y * 0.5);
+    if (uv.x <= 0.0 || uv.x >= 1.0 || uv.y <= 0.0 || uv.y >= 1.0 || q.z >= 1.0) {
+        return 1.0;
+    }
+    return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, q.z - g.shadow.y);
+}
+
+fn sky_light(n: vec3<f32>) -> vec3<f32> {
+    return g.ambient.rgb * (0.6 + 0.4 * n.z);
+}
+
+fn sun_light(n: vec3<f32>, lit: f32) -> vec3<f32> {
+    return g.sun_colour.rgb * max(dot(n, g.sun_dir.xyz), 0.0) * lit;
+}
+
+fn pow8(x: f32) -> f32 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    return x4 * x4;
+}
+
+// The haze colour towards `dir` (the sky at the horizon, brighter towards the sun).
+fn haze_colour(dir: vec3<f32>) -> vec3<f32> {
+    return g.sky_horizon.rgb + g.sun_colour.rgb * 0.22 * pow8(max(dot(dir, g.sun_dir.xyz), 0.0));
+}
+
+// Sky seen along the unit direction `dir` (below the horizon: the haze colour), without the
+// sun's disc.
+fn sky_colour(dir: vec3<f32>) -> vec3<f32> {
+    let up = smoothstep(0.0, 0.5, sqrt(max(dir.z, 0.0)));
+    return mix(haze_colour(dir), g.sky_zenith.rgb, up);
+}
+
+// Distance fog at `p`, worked out per vertex: rgb is the haze to add, a the share of the
+// surface's own colour that is kept (it fades fully into the haze at the far distance).
+fn fog_at(p: vec3<f32>) -> vec4<f32> {
+    if (is_ortho()) {
+        return vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    }
+    let d = distance(g.eye.xyz, p);
+    let keep = exp(-g.sun_dir.w * d) * (1.0 - smoothstep(g.pixel.z, g.pixel.w, d));
+    return vec4<f32>(haze_colour((p - g.eye.xyz) / max(d, 1e-3)) * (1.0 - keep), keep);
+}
+
+fn fogged(c: vec3<f32>, fog: vec4<f32>) -> vec3<f32> {
+    return c * fog.a + fog.rgb;
+}
+
+// Foliage radiance with normal `n` and sunlight `lit`; `clump` in [0, 1] varies the leaf
+// density, `height` in [−1, 1] darkens the underside.
+fn foliage(slot: f32, tint: f32, lit: f32, n: vec3<f32>, clump: f32, height: f32) -> vec3<f32> {
+    let base = g.palette[u32(slot)].rgb * (1.0 + 0.22 * tint);
+    // Gaps between leaf clumps are dark; clump tops catch the light.
+    let shade = 0.25 + 1.05 * clump * clump;
+    let occlusion = 0.4 + 0.6 * clamp(height * 0.5 + 0.5, 0.0, 1.0);
+    let wrap = clamp((dot(n, g.sun_dir.xyz) + 0.3) / 1.3, 0.0, 1.0);
+    return base * shade * (sky_light(n) * occlusion + g.sun_colour.rgb * wrap * lit * (0.4 + 0.6 * clump));
+}
+
+// Exposure, tone mapping (a fitted filmic curve) and display gamma (2); the label goes into
+// alpha.
+fn encode(c: vec3<f32>, label: f32) -> vec4<f32> {
+    let x = max(c, vec3<f32>(0.0)) * g.sun_colour.w;
+    let t = x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14);
+    return vec4<f32>(sqrt(clamp(t, vec3<f32>(0.0), vec3<f32>(1.0))), label / 255.0);
+}

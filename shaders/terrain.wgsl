@@ -1,0 +1,120 @@
+// Terrain: banks and forest floor. The procedural ground colour and the sunlight reaching it
+// are baked once per world into the lightmap (`fs_terrain_bake`); views read that and add a
+// fine grain (`fs_terrain`). Beyond the planted band undergrowth thickens and the hills are
+// shaded as forest seen from afar.
+
+struct TerrainOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) cover: f32,
+    @location(3) fog: vec4<f32>,
+    @location(4) grain_lod: f32,
+};
+
+struct BakeOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) bank: f32,
+    @location(3) beyond: f32,
+    @location(4) cover: f32,
+};
+
+// Grain: noise at this many times the base frequency (octaves of 0.6 and 0.3 m in b and a).
+const GRAIN_SCALE: f32 = 11.0;
+
+@vertex
+fn vs_terrain(
+    @location(0) pos: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(4) cover: f32,
+) -> TerrainOut {
+    var o: TerrainOut;
+    o.clip = g.clip_from_world * vec4<f32>(pos, 1.0);
+    o.world = pos;
+    o.normal = normal;
+    o.cover = cover;
+    o.fog = fog_at(pos);
+    o.grain_lod = noise_lod(pos, normal, GRAIN_SCALE);
+    return o;
+}
+
+@vertex
+fn vs_terrain_bake(
+    @location(0) pos: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) bank: f32,
+    @location(3) beyond: f32,
+    @location(4) cover: f32,
+) -> BakeOut {
+    var o: BakeOut;
+    o.clip = g.clip_from_world * vec4<f32>(pos, 1.0);
+    o.world = pos;
+    o.normal = normal;
+    o.bank = bank;
+    o.beyond = beyond;
+    o.cover = cover;
+    return o;
+}
+
+@vertex
+fn vs_terrain_shadow(@location(0) pos: vec3<f32>) -> @builtin(position) vec4<f32> {
+    return g.clip_from_world * vec4<f32>(pos, 1.0);
+}
+
+// Distance beyond the shore where the hills read fully as distant forest, m.
+const FAR_FOREST_M: f32 = 42.0;
+
+// The ground's colour at `p`, without the finest grain (which views add).
+fn albedo(p: vec3<f32>, n: vec3<f32>, bank: f32, beyond: f32, cover: f32) -> vec3<f32> {
+    // Octaves of 25, 12, 6 and 3 m (coarse) and of 2.3 and 1.1 m (fine).
+    let coarse = noise_at(p.xy, 0.0);
+    let fine = noise_at(p.xy * GRAIN_SCALE, 0.0);
+    let patches = coarse.b;
+    let mottle = fine.r;
+    // Forest floor: moss and grass, with leaf litter in patches and under the crowns.
+    let moss = g.palette[0].rgb * (0.6 + 0.5 * mottle);
+    let litter = g.palette[6].rgb * (1.0 + 0.4 * fine.g);
+    var c = mix(moss, litter, clamp(smoothstep(0.5, 0.8, patches) * 0.5 + cover * 0.45, 0.0, 0.85));
+    // Undergrowth thickens away from the river; the far hills read as a carpet of crowns.
+    let wild = smoothstep(6.0, FAR_FOREST_M, beyond + (patches - 0.5) * 16.0);
+    let crowns = coarse.a * 0.6 + mottle * 0.4;
+    let trees = mix(g.palette[3].rgb, g.palette[4].rgb, smoothstep(0.3, 0.7, patches));
+    let leafy = mix(g.palette[7].rgb, trees, wild);
+    c = mix(c, leafy * (0.3 + 0.8 * crowns), wild * 0.9);
+    // Bank: mud, gravel or rock with tufts of grass.
+    let tufts = smoothstep(0.45, 0.75, fine.g) * 0.6;
+    let bank_c = mix(g.palette[1].rgb * 0.75 * (0.8 + 0.4 * mottle), moss, tufts);
+    c = mix(c, bank_c, smoothstep(0.25, 0.75, bank + (mottle - 0.5) * 0.5));
+    // Steep slopes show bare soil or rock.
+    c = mix(c, g.palette[1].rgb * (0.55 + 0.3 * mottle), smoothstep(0.85, 0.55, n.z) * 0.6);
+    // Wet and dark at the waterline.
+    return c * (1.0 - 0.55 * smoothstep(0.4, 0.0, p.z));
+}
+
+// Into the lightmap, once per world: colour (square root), and the sunlight on the ground
+// or, over the river, on the water surface.
+@fragment
+fn fs_terrain_bake(i: BakeOut) -> @location(0) vec4<f32> {
+    let n = normalize(i.normal);
+    let wet = i.world.z < 0.0;
+    let receiver = select(i.world, vec3<f32>(i.world.xy, 0.0), wet);
+    let lit = sunlit(receiver, select(n, UP, wet));
+    return vec4<f32>(sqrt(albedo(i.world, n, i.bank, i.beyond, i.cover)), lit);
+}
+
+@fragment
+fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
+    let n = normalize(i.normal);
+    let ground = ground_at(i.world.xy);
+    var c = ground.rgb;
+    // Past a few mip levels the grain has averaged out: skip the fetch.
+    if (i.grain_lod < 5.0) {
+        let grain = noise_at(i.world.xy * GRAIN_SCALE, i.grain_lod);
+        c = c * (0.7 + 0.3 * grain.b + 0.3 * grain.a);
+    }
+    let occlusion = 1.0 - 0.45 * min(i.cover, 1.0);
+    let radiance = c * (sky_light(n) * occlusion + sun_light(n, ground.a));
+    return encode(fogged(radiance, i.fog), LABEL_GROUND);
+}

@@ -1,0 +1,107 @@
+//! Area-averaged downsampling, and the controllers' 64×64 input.
+
+use super::frame::Frame;
+
+/// Side of the networks' square input image, pixels.
+pub const NETWORK_INPUT_PX: u32 = 64;
+
+/// The network input: `frame` area-averaged to 64×64 (the aspect ratio is not kept).
+pub fn network_input(frame: &Frame) -> Frame {
+    downsample(frame, NETWORK_INPUT_PX, NETWORK_INPUT_PX)
+}
+
+/// `frame` resized to `width × height` by area averaging: each output pixel is the mean of the
+/// source area it covers, partial source pixels weighted by their covered fraction. Meant for
+/// shrinking; a size of 0 gives an empty frame.
+pub fn downsample(frame: &Frame, width: u32, height: u32) -> Frame {
+    if width == 0 || height == 0 || frame.width == 0 || frame.height == 0 {
+        return Frame {
+            width,
+            height,
+            rgb: vec![0; (width * height * 3) as usize],
+        };
+    }
+    let cols = weights(frame.width, width);
+    let rows = weights(frame.height, height);
+    let src_w = frame.width as usize;
+    // Horizontal pass into floats, then vertical pass.
+    let mut wide = vec![0.0f32; frame.height as usize * width as usize * 3];
+    for y in 0..frame.height as usize {
+        for (ox, taps) in cols.iter().enumerate() {
+            let mut acc = [0.0f32; 3];
+            for &(sx, w) in taps {
+                let i = (y * src_w + sx) * 3;
+                for c in 0..3 {
+                    acc[c] += w * frame.rgb[i + c] as f32;
+                }
+            }
+            wide[(y * width as usize + ox) * 3..][..3].copy_from_slice(&acc);
+        }
+    }
+    let mut rgb = vec![0u8; (width * height * 3) as usize];
+    for (oy, taps) in rows.iter().enumerate() {
+        for ox in 0..width as usize {
+            let mut acc = [0.0f32; 3];
+            for &(sy, w) in taps {
+                let i = (sy * width as usize + ox) * 3;
+                for c in 0..3 {
+                    acc[c] += w * wide[i + c];
+                }
+            }
+            let o = (oy * width as usize + ox) * 3;
+            for c in 0..3 {
+                rgb[o + c] = acc[c].round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+    Frame { width, height, rgb }
+}
+
+/// For each output index, the source indices it covers and their weights (summing to 1).
+fn weights(src: u32, dst: u32) -> Vec<Vec<(usize, f32)>> {
+    let scale = src as f64 / dst as f64;
+    (0..dst)
+        .map(|o| {
+            let (a, b) = (o as f64 * scale, (o + 1) as f64 * scale);
+            let mut taps = Vec::new();
+            let mut s = a.floor() as usize;
+            while (s as f64) < b && s < src as usize {
+                let covered = (b.min(s as f64 + 1.0) - a.max(s as f64)).max(0.0);
+                if covered > 0.0 {
+                    taps.push((s, (covered / scale) as f32));
+                }
+                s += 1;
+            }
+            taps
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn averages_areas_and_keeps_flat_images_flat() {
+        let flat = Frame {
+            width: 320,
+            height: 240,
+            rgb: vec![77; 320 * 240 * 3],
+        };
+        let small = network_input(&flat);
+        assert_eq!((small.width, small.height), (64, 64));
+        assert!(small.rgb.iter().all(|&v| v == 77));
+
+        // Two black pixels, three white: the first output pixel covers half a white one.
+        let mut rgb = vec![0u8; 5 * 3];
+        rgb[6..].fill(255);
+        let halves = Frame {
+            width: 5,
+            height: 1,
+            rgb,
+        };
+        let two = downsample(&halves, 2, 1);
+        assert_eq!(two.rgb[0], 51);
+        assert_eq!(two.rgb[3], 255);
+    }
+}

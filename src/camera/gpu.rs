@@ -1,0 +1,63 @@
+//! `Gpu`: the graphics device the camera renders on. A real GPU when there is one, else Mesa's
+//! software Vulkan driver (lavapipe). Never OpenGL: wgpu's GL backend fails on llvmpipe.
+
+use super::error::CameraError;
+
+/// An opened graphics device and its queue. Cheap to clone (wgpu handles are shared).
+#[derive(Debug, Clone)]
+pub struct Gpu {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// What the adapter reported about itself.
+    pub info: wgpu::AdapterInfo,
+}
+
+impl Gpu {
+    /// Opens the best adapter: a discrete GPU, else an integrated or virtual one, else a CPU
+    /// (software) driver. Backends: Vulkan, Metal, DX12.
+    pub fn new() -> Result<Self, CameraError> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = wgpu::Backends::PRIMARY;
+        let instance = wgpu::Instance::new(desc);
+        let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::PRIMARY));
+        let adapter = adapters
+            .into_iter()
+            .min_by_key(|a| rank(a.get_info().device_type))
+            .ok_or(CameraError::NoAdapter)?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("rivernav camera"),
+            ..Default::default()
+        }))
+        .map_err(|source| CameraError::Device {
+            adapter: info.name.clone(),
+            source,
+        })?;
+        Ok(Self {
+            device,
+            queue,
+            info,
+        })
+    }
+
+    /// The adapter's name and driver, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, llvmpipe)".
+    pub fn adapter_name(&self) -> String {
+        format!(
+            "{} ({:?}, {})",
+            self.info.name, self.info.backend, self.info.driver
+        )
+    }
+}
+
+/// Preference order of device types, lower first.
+fn rank(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}

@@ -1,0 +1,11 @@
+//! `Sensor`: what the step loop observes the world through.
+
+use crate::camera::Frame;
+use crate::flight::FlightState;
+use crate::world::World;
+
+/// Anything that turns the UAV's pose into a camera frame.
+pub trait Sensor {
+    /// Renders what the camera sees from `state`.
+    fn observe(&mut self, world: &World, state: &FlightState) -> Frame;
+}

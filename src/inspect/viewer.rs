@@ -1,0 +1,257 @@
+//! The embedded Rerun viewer (`rivernav view`): opens recordings with their layout, and can
+//! take a screenshot of the laid-out window and exit cleanly (the viewer's own
+//! screenshot-then-quit panics on exit in 0.36.3, so rivernav takes the picture itself).
+
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use rerun::external::eframe;
+use rerun::external::egui;
+use rerun::external::re_log_channel::{DataSourceMessage, LogSource, log_channel};
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::external::re_viewer;
+
+use super::read::{ReadError, Recording};
+
+/// How to open the viewer.
+#[derive(Debug, Clone, Default)]
+pub struct ViewOptions {
+    /// Write a PNG of the laid-out window here, then exit.
+    pub screenshot_to: Option<PathBuf>,
+    /// Window size in points (default: 1280×720).
+    pub window_size: Option<[f32; 2]>,
+    /// Seconds to let the recording load and lay out before the screenshot (default: 4).
+    pub settle_s: Option<f32>,
+}
+
+/// The viewer could not show the recordings.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    /// A recording is missing or unreadable.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// There is no display to open a window on.
+    #[error(
+        "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset): open {} on a machine with a display, or run under Xvfb (`xvfb-run rivernav view …`)",
+        files
+    )]
+    NoDisplay {
+        /// The files that were to be shown.
+        files: String,
+    },
+    /// The window or its renderer failed.
+    #[error("the viewer failed: {0}")]
+    Viewer(String),
+    /// The screenshot could not be written.
+    #[error("cannot write the screenshot '{}': {reason}", path.display())]
+    Screenshot {
+        /// Where it was to go.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Whether a window can be opened here.
+pub fn has_display() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+/// What the viewer reports after closing.
+#[derive(Debug, Clone, Copy)]
+pub struct ViewReport {
+    /// Time from the call until the first frame was drawn, s.
+    pub first_frame_s: f64,
+}
+
+/// Opens `files` in the embedded viewer; returns when the window closes (or the screenshot
+/// is written). Must be called on the main thread.
+pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, ViewError> {
+    let started = Instant::now();
+    // Check every file first, so a bad one is named before any window opens.
+    for f in files {
+        let r = Recording::read(f)?;
+        if let Some(cut) = &r.truncated {
+            eprintln!(
+                "warning: '{}' ends early ({cut}); showing what was written",
+                f.display()
+            );
+        }
+    }
+    if !has_display() {
+        return Err(ViewError::NoDisplay {
+            files: files
+                .iter()
+                .map(|f| f.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+        });
+    }
+    let (tx, rx) = log_channel(LogSource::File {
+        path: files.first().cloned().unwrap_or_default(),
+    });
+    for f in files {
+        for msg in read_messages(f)? {
+            tx.send(DataSourceMessage::LogMsg(msg)).ok();
+        }
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .map_err(|e| ViewError::Viewer(e.to_string()))?;
+    let token = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
+    let mut native = re_viewer::native::eframe_options(None);
+    let [w, h] = options.window_size.unwrap_or([1280.0, 720.0]);
+    native.viewport = native
+        .viewport
+        .with_inner_size([w, h])
+        .with_title("rivernav");
+    let report = std::sync::Arc::new(std::sync::Mutex::new(None::<f64>));
+    let screenshot_error = std::sync::Arc::new(std::sync::Mutex::new(None::<String>));
+    let (report_in, error_in) = (report.clone(), screenshot_error.clone());
+    let target = options.screenshot_to.clone();
+    let settle = Duration::from_secs_f32(options.settle_s.unwrap_or(4.0));
+    let handle = runtime.handle().clone();
+    eframe::run_native(
+        "rivernav",
+        native,
+        Box::new(move |cc| {
+            re_viewer::customize_eframe_and_setup_renderer(cc)?;
+            let startup = re_viewer::StartupOptions {
+                persist_state: false,
+                ..Default::default()
+            };
+            let mut app = re_viewer::App::new(
+                token,
+                build_info(),
+                re_viewer::AppEnvironment::Custom("rivernav".into()),
+                startup,
+                cc,
+                None,
+                re_viewer::AsyncRuntimeHandle::new_native(handle),
+            );
+            app.add_log_receiver(rx);
+            Ok(Box::new(Shell {
+                inner: app,
+                started,
+                target,
+                settle,
+                requested: false,
+                report: report_in,
+                error: error_in,
+            }))
+        }),
+    )
+    .map_err(|e| ViewError::Viewer(e.to_string()))?;
+    if let (Some(path), Some(reason)) = (
+        &options.screenshot_to,
+        screenshot_error.lock().ok().and_then(|e| e.clone()),
+    ) {
+        return Err(ViewError::Screenshot {
+            path: path.clone(),
+            reason,
+        });
+    }
+    let first_frame_s = report.lock().ok().and_then(|r| *r).unwrap_or(f64::NAN);
+    Ok(ViewReport { first_frame_s })
+}
+
+fn read_messages(path: &Path) -> Result<Vec<rerun::log::LogMsg>, ReadError> {
+    let file = std::fs::File::open(path).map_err(|e| ReadError::Open {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let decoder =
+        DecoderApp::decode_eager(BufReader::new(file)).map_err(|e| ReadError::Corrupt {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+    // Stop quietly at a cut: everything before it is shown.
+    Ok(decoder.map_while(Result::ok).collect())
+}
+
+/// rerun's build script fills these for its own binaries; rivernav fills them by hand.
+fn build_info() -> rerun::external::re_build_info::BuildInfo {
+    use rerun::external::re_build_info::{BuildInfo, CrateVersion};
+    BuildInfo {
+        crate_name: "rivernav".into(),
+        features: "viewer".into(),
+        version: CrateVersion::parse("0.36.3"),
+        rustc_version: "".into(),
+        llvm_version: "".into(),
+        git_hash: "".into(),
+        git_branch: "".into(),
+        is_in_rerun_workspace: false,
+        target_triple: "".into(),
+        datetime: "".into(),
+        is_debug_build: cfg!(debug_assertions),
+    }
+}
+
+/// The viewer's app, plus the first-frame timing and the screenshot.
+struct Shell {
+    inner: re_viewer::App,
+    started: Instant,
+    target: Option<PathBuf>,
+    settle: Duration,
+    requested: bool,
+    report: std::sync::Arc<std::sync::Mutex<Option<f64>>>,
+    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl eframe::App for Shell {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        self.inner.clear_color(visuals)
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        self.inner.save(storage);
+    }
+
+    fn logic(&mut self, ctx: &egui::Context, frame: &mut eframe::Frame) {
+        self.inner.logic(ctx, frame);
+    }
+
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        self.inner.ui(ui, frame);
+        if let Ok(mut r) = self.report.lock()
+            && r.is_none()
+        {
+            *r = Some(self.started.elapsed().as_secs_f64());
+        }
+        let Some(target) = self.target.clone() else {
+            return;
+        };
+        let ctx = ui.ctx().clone();
+        ctx.request_repaint();
+        if !self.requested && self.started.elapsed() >= self.settle {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
+            self.requested = true;
+        }
+        let shot = ctx.input(|i| {
+            i.events.iter().find_map(|e| match e {
+                egui::Event::Screenshot { image, .. } => Some(image.clone()),
+                _ => None,
+            })
+        });
+        if let Some(image) = shot {
+            let [w, h] = image.size;
+            let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+            let result = image::save_buffer(
+                &target,
+                &rgba,
+                w as u32,
+                h as u32,
+                image::ExtendedColorType::Rgba8,
+            );
+            if let (Err(e), Ok(mut slot)) = (result, self.error.lock()) {
+                *slot = Some(e.to_string());
+            }
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+}

@@ -1,0 +1,403 @@
+//! The networks' batch-1 inference path: layers packed once from the trained candle tensors
+//! into matrices for candle's `gemm` crate, images kept channels last (HWC) so that im2col is
+//! a few contiguous copies, bias folded into the product, ReLU applied in place, buffers
+//! reused from frame to frame. Training and Grad-CAM stay on candle's autograd.
+
+use candle_core::Result;
+use gemm::Parallelism;
+
+/// The `gemm` parallelism for `threads` (1: the calling thread only; 0: all of rayon's).
+pub(crate) fn parallelism(threads: usize) -> Parallelism {
+    if threads == 1 {
+        Parallelism::None
+    } else {
+        Parallelism::Rayon(threads)
+    }
+}
+
+/// `dst += lhs × rhs` for dense row-major `m × k` and `k × n` matrices.
+fn matmul_add(
+    (m, n, k): (usize, usize, usize),
+    dst: &mut [f32],
+    lhs: &[f32],
+    rhs: &[f32],
+    par: Parallelism,
+) {
+    assert!(
+        dst.len() >= m * n && lhs.len() >= m * k && rhs.len() >= k * n,
+        "matmul operands smaller than {m}×{k} · {k}×{n}"
+    );
+    // SAFETY: the three matrices are dense and row-major (column stride 1, row stride their
+    // column count); the assert keeps every access in bounds, and `dst` is a unique borrow,
+    // so it aliases neither operand.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            true,
+            lhs.as_ptr(),
+            1,
+            k as isize,
+            rhs.as_ptr(),
+            1,
+            n as isize,
+            1.0f32,
+            1.0f32,
+            false,
+            false,
+            false,
+            par,
+        )
+    }
+}
+
+/// A per-channel `scale · x + shift` (an evaluation-mode batch norm), as two vectors.
+pub(crate) struct ChannelAffine {
+    scale: Vec<f32>,
+    shift: Vec<f32>,
+}
+
+impl ChannelAffine {
+    /// The affine map of candle's `BatchNorm` in evaluation mode.
+    pub(crate) fn from_batch_norm(bn: &candle_nn::BatchNorm) -> Result<Self> {
+        let mean = bn.running_mean().to_vec1::<f32>()?;
+        let var = bn.running_var().to_vec1::<f32>()?;
+        let (gamma, beta) = match bn.weight_and_bias() {
+            Some((w, b)) => (w.to_vec1::<f32>()?, b.to_vec1::<f32>()?),
+            None => (vec![1.0; mean.len()], vec![0.0; mean.len()]),
+        };
+        let eps = bn.eps() as f32;
+        let scale: Vec<f32> = gamma
+            .iter()
+            .zip(&var)
+            .map(|(g, v)| g / (v + eps).sqrt())
+            .collect();
+        let shift = beta
+            .iter()
+            .zip(&mean)
+            .zip(&scale)
+            .map(|((b, m), s)| b - s * m)
+            .collect();
+        Ok(Self { scale, shift })
+    }
+
+    /// `out = max(0, scale · x + shift)` over an HWC image.
+    pub(crate) fn relu_into(&self, x: &[f32], out: &mut Vec<f32>) {
+        let c = self.scale.len();
+        out.resize(x.len(), 0.0);
+        for (o_px, x_px) in out.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
+            for (((o, &v), &s), &t) in o_px.iter_mut().zip(x_px).zip(&self.scale).zip(&self.shift) {
+                *o = (s * v + t).max(0.0);
+            }
+        }
+    }
+}
+
+/// A 2-D convolution (square kernel, zero padding) packed for HWC images: the weights as a
+/// `(k·k·c_in) × c_out` matrix whose rows follow the im2col layout (ky, kx, c_in).
+pub(crate) struct PackedConv {
+    c_in: usize,
+    c_out: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+    relu: bool,
+    w: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl PackedConv {
+    /// Packs candle's `conv` (weight `c_out × c_in × k × k`), optionally followed by the
+    /// per-channel `after` (a batch norm folded into weights and bias) and by a ReLU.
+    pub(crate) fn new(
+        conv: &candle_nn::Conv2d,
+        after: Option<&ChannelAffine>,
+        relu: bool,
+    ) -> Result<Self> {
+        let (c_out, c_in, k, k2) = conv.weight().dims4()?;
+        if k != k2 {
+            candle_core::bail!("square kernels only, got {k}×{k2}");
+        }
+        let cfg = conv.config();
+        if cfg.dilation != 1 || cfg.groups != 1 {
+            candle_core::bail!("dilated or grouped convolutions are not packed");
+        }
+        let src = conv.weight().flatten_all()?.to_vec1::<f32>()?;
+        let mut bias = match conv.bias() {
+            Some(b) => b.to_vec1::<f32>()?,
+            None => vec![0.0; c_out],
+        };
+        let mut w = vec![0.0; k * k * c_in * c_out];
+        for co in 0..c_out {
+            let s = after.map_or(1.0, |a| a.scale[co]);
+            for ci in 0..c_in {
+                for ky in 0..k {
+                    for kx in 0..k {
+                        let row = (ky * k + kx) * c_in + ci;
+                        w[row * c_out + co] = s * src[((co * c_in + ci) * k + ky) * k + kx];
+                    }
+                }
+            }
+            if let Some(a) = after {
+                bias[co] = a.scale[co] * bias[co] + a.shift[co];
+            }
+        }
+        Ok(Self {
+            c_in,
+            c_out,
+            k,
+            stride: cfg.stride,
+            pad: cfg.padding,
+            relu,
+            w,
+            bias,
+        })
+    }
+
+    /// Output height and width for an `h × w` input.
+    pub(crate) fn out_size(&self, h: usize, w: usize) -> (usize, usize) {
+        (
+            (h + 2 * self.pad - self.k) / self.stride + 1,
+            (w + 2 * self.pad - self.k) / self.stride + 1,
+        )
+    }
+
+    /// Output channels.
+    pub(crate) fn c_out(&self) -> usize {
+        self.c_out
+    }
+
+    /// Convolves the HWC `input` (`h × w × c_in`) into `out` (`oh × ow × c_out`), using
+    /// `col` as im2col scratch. With `add`, the result is added to what `out` holds.
+    pub(crate) fn run(
+        &self,
+        input: &[f32],
+        (h, w): (usize, usize),
+        col: &mut Vec<f32>,
+        out: &mut Vec<f32>,
+        add: bool,
+        par: Parallelism,
+    ) {
+        let (oh, ow) = self.out_size(h, w);
+        let m = oh * ow;
+        let kk = self.k * self.k * self.c_in;
+        if add {
+            out.resize(m * self.c_out, 0.0);
+            for row in out.chunks_exact_mut(self.c_out) {
+                row.iter_mut().zip(&self.bias).for_each(|(o, b)| *o += b);
+            }
+        } else {
+            out.clear();
+            for _ in 0..m {
+                out.extend_from_slice(&self.bias);
+            }
+        }
+        let lhs: &[f32] = if self.k == 1 && self.stride == 1 && self.pad == 0 {
+            input
+        } else {
+            self.im2col(input, (h, w), (oh, ow), col);
+            col
+        };
+        matmul_add((m, self.c_out, kk), out, lhs, &self.w, par);
+        if self.relu {
+            out.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
+    }
+
+    /// Fills `col` (`oh·ow × k·k·c_in`) with the input patches, zeros where they overhang.
+    fn im2col(
+        &self,
+        input: &[f32],
+        (h, w): (usize, usize),
+        (oh, ow): (usize, usize),
+        col: &mut Vec<f32>,
+    ) {
+        let (k, c, s, p) = (self.k, self.c_in, self.stride, self.pad as isize);
+        let kk = k * k * c;
+        col.resize(oh * ow * kk, 0.0);
+        for oy in 0..oh {
+            for ox in 0..ow {
+                let row = &mut col[(oy * ow + ox) * kk..][..kk];
+                let ix0 = (ox * s) as isize - p;
+                let kx_lo = (-ix0).clamp(0, k as isize) as usize;
+                let kx_hi = (w as isize - ix0).clamp(0, k as isize) as usize;
+                for ky in 0..k {
+                    let seg = &mut row[ky * k * c..][..k * c];
+                    let iy = (oy * s + ky) as isize - p;
+                    if iy < 0 || iy >= h as isize || kx_lo >= kx_hi {
+                        seg.fill(0.0);
+                        continue;
+                    }
+                    seg[..kx_lo * c].fill(0.0);
+                    seg[kx_hi * c..].fill(0.0);
+                    let start = (iy as usize * w + (ix0 + kx_lo as isize) as usize) * c;
+                    seg[kx_lo * c..kx_hi * c]
+                        .copy_from_slice(&input[start..start + (kx_hi - kx_lo) * c]);
+                }
+            }
+        }
+    }
+}
+
+/// 2×2 max pooling with stride 2 of an HWC image (`h × w × c` into `h/2 × w/2 × c`).
+pub(crate) fn max_pool2(input: &[f32], (h, w, c): (usize, usize, usize), out: &mut Vec<f32>) {
+    let (oh, ow) = (h / 2, w / 2);
+    out.resize(oh * ow * c, 0.0);
+    for oy in 0..oh {
+        for ox in 0..ow {
+            let o = &mut out[(oy * ow + ox) * c..][..c];
+            let at = |dy: usize, dx: usize| &input[((2 * oy + dy) * w + 2 * ox + dx) * c..][..c];
+            let (a, b, d, e) = (at(0, 0), at(0, 1), at(1, 0), at(1, 1));
+            for i in 0..c {
+                o[i] = a[i].max(b[i]).max(d[i].max(e[i]));
+            }
+        }
+    }
+}
+
+/// A fully connected layer packed as an `in × out` matrix, optionally followed by a ReLU.
+pub(crate) struct PackedLinear {
+    n_in: usize,
+    n_out: usize,
+    relu: bool,
+    w: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl PackedLinear {
+    /// Packs candle's `linear` (weight `out × in`). With `chw = Some((c, h, w))` its input is
+    /// a flattened `c × h × w` map and the packed layer reads it from an HWC buffer instead.
+    pub(crate) fn new(
+        linear: &candle_nn::Linear,
+        chw: Option<(usize, usize, usize)>,
+        relu: bool,
+    ) -> Result<Self> {
+        let (n_out, n_in) = linear.weight().dims2()?;
+        let src = linear.weight().flatten_all()?.to_vec1::<f32>()?;
+        let bias = match linear.bias() {
+            Some(b) => b.to_vec1::<f32>()?,
+            None => vec![0.0; n_out],
+        };
+        let hwc_from_input = |i: usize| match chw {
+            Some((c, h, w)) => {
+                let (ch, px) = (i / (h * w), i % (h * w));
+                px * c + ch
+            }
+            None => i,
+        };
+        if let Some((c, h, w)) = chw
+            && c * h * w != n_in
+        {
+            candle_core::bail!("a {c}×{h}×{w} map does not feed {n_in} inputs");
+        }
+        let mut w = vec![0.0; n_in * n_out];
+        for o in 0..n_out {
+            for i in 0..n_in {
+                w[hwc_from_input(i) * n_out + o] = src[o * n_in + i];
+            }
+        }
+        Ok(Self {
+            n_in,
+            n_out,
+            relu,
+            w,
+            bias,
+        })
+    }
+
+    /// `out = layer(x)`; `x` holds `in` values.
+    pub(crate) fn run(&self, x: &[f32], out: &mut Vec<f32>, par: Parallelism) {
+        out.clear();
+        out.extend_from_slice(&self.bias);
+        matmul_add((1, self.n_out, self.n_in), out, x, &self.w, par);
+        if self.relu {
+            out.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
+    }
+}
+
+/// Reusable buffers for one network's forward pass.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    /// The input image, HWC in [0, 1].
+    pub input: Vec<f32>,
+    /// im2col patches.
+    pub col: Vec<f32>,
+    /// Ping-pong activations.
+    pub a: Vec<f32>,
+    /// Ping-pong activations.
+    pub b: Vec<f32>,
+    /// A block's pre-activated input.
+    pub c: Vec<f32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{DType, Device, Module, Tensor};
+    use candle_nn::{Conv2dConfig, VarBuilder, VarMap};
+
+    use super::*;
+
+    fn values(t: &Tensor) -> Result<Vec<f32>> {
+        t.flatten_all()?.to_vec1::<f32>()
+    }
+
+    /// HWC copy of a `1 × c × h × w` tensor.
+    fn hwc(t: &Tensor) -> Result<Vec<f32>> {
+        values(&t.squeeze(0)?.permute((1, 2, 0))?.contiguous()?)
+    }
+
+    #[test]
+    fn packed_conv_matches_candle() -> Result<()> {
+        let vm = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu);
+        let x = Tensor::randn(0f32, 1.0, (1, 5, 9, 11), &Device::Cpu)?;
+        for (i, (k, stride, padding)) in [(3, 2, 1), (5, 2, 2), (4, 2, 1), (1, 2, 0), (3, 1, 1)]
+            .into_iter()
+            .enumerate()
+        {
+            let cfg = Conv2dConfig {
+                padding,
+                stride,
+                ..Default::default()
+            };
+            let conv = candle_nn::conv2d(5, 7, k, cfg, vb.pp(i))?;
+            let want = hwc(&conv.forward(&x)?.relu()?)?;
+            let packed = PackedConv::new(&conv, None, true)?;
+            let (mut col, mut out) = (Vec::new(), Vec::new());
+            packed.run(
+                &hwc(&x)?,
+                (9, 11),
+                &mut col,
+                &mut out,
+                false,
+                Parallelism::None,
+            );
+            assert_eq!(out.len(), want.len(), "k {k} stride {stride}");
+            for (a, b) in out.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn packed_linear_reads_hwc_maps() -> Result<()> {
+        let vm = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu);
+        let lin = candle_nn::linear(2 * 3 * 4, 5, vb)?;
+        let x = Tensor::randn(0f32, 1.0, (1, 2, 3, 4), &Device::Cpu)?;
+        let want = values(&lin.forward(&x.flatten_from(1)?)?)?;
+        let packed = PackedLinear::new(&lin, Some((2, 3, 4)), false)?;
+        let mut out = Vec::new();
+        packed.run(&hwc(&x)?, &mut out, Parallelism::None);
+        for (a, b) in out.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-5);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,449 @@
+//! Training the networks of the paper's sections 3.2.2 and 3.2.3, in the manner of candle's
+//! `mnist-training`: AdamW over the model's `VarMap`, `backward_step` per minibatch. A seeded
+//! split holds some images out, a seeded shuffle orders each epoch, and dropout masks and
+//! the β-VAE's noise come from the same seeded RNG, so a run repeats exactly. Training starts
+//! from whatever the model holds, so a loaded model is fine-tuned (DAgger retrains each
+//! iteration); losses are appended to `model.meta.losses`.
+
+use std::time::Instant;
+
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::mlp_head::MlpHead;
+use super::net_input;
+use super::resnet8::ResNet8;
+use super::vae::BetaVae;
+use super::weights::{EpochLoss, Model, Network};
+use crate::camera::Frame;
+use crate::flight::gaussian;
+
+/// Settings of one training run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Passes over the training images (default: 10).
+    pub epochs: usize,
+    /// Images per minibatch (default: 64).
+    pub batch_size: usize,
+    /// AdamW learning rate (default: 1e-3).
+    pub learning_rate: f64,
+    /// AdamW decoupled weight decay (default: 1e-4).
+    pub weight_decay: f64,
+    /// Fraction of the images held out to report a loss on after each epoch (default: 0.1).
+    pub holdout_fraction: f64,
+    /// Seed of the split, the shuffles, dropout and the VAE's noise (default: 0).
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            epochs: 10,
+            batch_size: 64,
+            learning_rate: 1e-3,
+            weight_decay: 1e-4,
+            holdout_fraction: 0.1,
+            seed: 0,
+        }
+    }
+}
+
+/// Where a training run is, reported after each minibatch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Current epoch, from 1.
+    pub epoch: usize,
+    /// Epochs in this run.
+    pub epochs: usize,
+    /// Minibatches done in this epoch.
+    pub batch: usize,
+    /// Minibatches per epoch.
+    pub batches: usize,
+    /// Images trained on so far in this run.
+    pub images: usize,
+    /// This minibatch's loss.
+    pub loss: f64,
+}
+
+/// Why training could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// No images to train on once the holdout is taken.
+    #[error("no training images")]
+    NoData,
+    /// Images and labels differ in number.
+    #[error("{images} images but {labels} labels")]
+    LabelCount {
+        /// Images given.
+        images: usize,
+        /// Labels given.
+        labels: usize,
+    },
+    /// A setting is out of range.
+    #[error("bad training setting: {0}")]
+    BadConfig(String),
+    /// candle failed.
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+}
+
+/// One minibatch's losses: the total to minimise and, for the β-VAE, its two terms.
+struct BatchLoss {
+    total: Tensor,
+    terms: Option<(Tensor, Tensor)>,
+}
+
+/// Trains the β-VAE on `images` (any size; area-averaged to 64×64) with its β-VAE_h loss.
+pub fn train_vae(
+    model: &mut Model<BetaVae>,
+    images: &[Frame],
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Vec<EpochLoss>, TrainError> {
+    let latent = model.net.latent_dim();
+    let vars = model.varmap.all_vars();
+    let vae = &model.net;
+    let noise = |n: usize, rng: &mut ChaCha8Rng| {
+        let v: Vec<f32> = (0..n * latent).map(|_| gaussian(rng)).collect();
+        Tensor::from_vec(v, (n, latent), &Device::Cpu)
+    };
+    let losses = fit(
+        images.len(),
+        cfg,
+        vars,
+        next_epoch(&model.meta.losses),
+        progress,
+        &mut |idx, rng| {
+            let x = net_input::to_batch(images, idx)?;
+            let loss = vae.loss(&x, &noise(idx.len(), rng)?)?;
+            Ok(BatchLoss {
+                total: loss.total,
+                terms: Some((loss.recon, loss.kl)),
+            })
+        },
+        &mut |idx| {
+            let x = net_input::to_batch(images, idx)?;
+            let zeros = Tensor::zeros((idx.len(), latent), DType::F32, &Device::Cpu)?;
+            vae.loss(&x, &zeros)?.total.to_scalar::<f32>()
+        },
+    )?;
+    record(model, images.len(), cfg, &losses);
+    Ok(losses)
+}
+
+/// Trains the ResNet-8 on `images` (any size) and the expert's yaw rates `yaw_rate_dps`:
+/// mean squared error of the output divided by `output_scale_dps`.
+pub fn train_e2e(
+    model: &mut Model<ResNet8>,
+    images: &[Frame],
+    yaw_rate_dps: &[f32],
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Vec<EpochLoss>, TrainError> {
+    check_labels(images.len(), yaw_rate_dps.len())?;
+    let vars = model.varmap.all_vars();
+    let net = &model.net;
+    let scale = f64::from(net.output_scale_dps());
+    let targets = Tensor::from_slice(yaw_rate_dps, (yaw_rate_dps.len(), 1), &Device::Cpu)?;
+    let mse = move |pred: &Tensor, idx: &[usize]| -> candle_core::Result<Tensor> {
+        let y = targets.index_select(&index_tensor(idx)?, 0)?;
+        ((pred - y)? / scale)?.sqr()?.mean_all()
+    };
+    let losses = fit(
+        images.len(),
+        cfg,
+        vars,
+        next_epoch(&model.meta.losses),
+        progress,
+        &mut |idx, rng| {
+            let pred = net.forward_train(&net_input::to_batch(images, idx)?, rng)?;
+            Ok(BatchLoss {
+                total: mse(&pred, idx)?,
+                terms: None,
+            })
+        },
+        &mut |idx| {
+            let pred = net.forward(&net_input::to_batch(images, idx)?)?;
+            mse(&pred, idx)?.to_scalar::<f32>()
+        },
+    )?;
+    record(model, images.len(), cfg, &losses);
+    Ok(losses)
+}
+
+/// Trains the MLP head on the latent means of `images` under the frozen `vae`'s encoder
+/// (computed once) and the expert's yaw rates; mean squared error as for `train_e2e`.
+/// Records the encoder file's SHA-256 (when `vae` came from a file) in the head's
+/// training metadata.
+pub fn train_head(
+    model: &mut Model<MlpHead>,
+    vae: &Model<BetaVae>,
+    images: &[Frame],
+    yaw_rate_dps: &[f32],
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Vec<EpochLoss>, TrainError> {
+    check_labels(images.len(), yaw_rate_dps.len())?;
+    let latents = encode_all(&vae.net, images)?;
+    let vars = model.varmap.all_vars();
+    let head = &model.net;
+    let scale = f64::from(head.output_scale_dps());
+    let targets = Tensor::from_slice(yaw_rate_dps, (yaw_rate_dps.len(), 1), &Device::Cpu)?;
+    let mse = |idx: &[usize]| -> candle_core::Result<Tensor> {
+        let i = index_tensor(idx)?;
+        let pred = head.forward(&latents.index_select(&i, 0)?)?;
+        ((pred - targets.index_select(&i, 0)?)? / scale)?
+            .sqr()?
+            .mean_all()
+    };
+    let losses = fit(
+        images.len(),
+        cfg,
+        vars,
+        next_epoch(&model.meta.losses),
+        progress,
+        &mut |idx, _| {
+            Ok(BatchLoss {
+                total: mse(idx)?,
+                terms: None,
+            })
+        },
+        &mut |idx| mse(idx)?.to_scalar::<f32>(),
+    )?;
+    record(model, images.len(), cfg, &losses);
+    model.meta.training.encoder_sha256 = vae.sha256.clone();
+    Ok(losses)
+}
+
+/// The latent means of all `images` (`N × 64`), in batches, evaluation mode, detached.
+fn encode_all(vae: &BetaVae, images: &[Frame]) -> candle_core::Result<Tensor> {
+    let all: Vec<usize> = (0..images.len()).collect();
+    let parts = all
+        .chunks(128)
+        .map(|idx| {
+            Ok(vae
+                .encoder()
+                .forward(&net_input::to_batch(images, idx)?)?
+                .0
+                .detach())
+        })
+        .collect::<candle_core::Result<Vec<_>>>()?;
+    Tensor::cat(&parts, 0)
+}
+
+/// The shared loop: split, then per epoch shuffle, step each minibatch, evaluate the
+/// holdout. `batch_loss` runs in training mode; `eval_loss` gives a minibatch's mean loss
+/// in evaluation mode.
+fn fit(
+    n: usize,
+    cfg: &TrainConfig,
+    vars: Vec<Var>,
+    first_epoch: usize,
+    progress: &mut dyn FnMut(&Progress),
+    batch_loss: &mut dyn FnMut(&[usize], &mut ChaCha8Rng) -> candle_core::Result<BatchLoss>,
+    eval_loss: &mut dyn FnMut(&[usize]) -> candle_core::Result<f32>,
+) -> Result<Vec<EpochLoss>, TrainError> {
+    if cfg.batch_size == 0 {
+        return Err(TrainError::BadConfig("batch size 0".to_string()));
+    }
+    if !(0.0..1.0).contains(&cfg.holdout_fraction) {
+        return Err(TrainError::BadConfig(format!(
+            "holdout fraction {} not in [0, 1)",
+            cfg.holdout_fraction
+        )));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut rng);
+    let n_holdout = (n as f64 * cfg.holdout_fraction).round() as usize;
+    let (holdout, train) = order.split_at(n_holdout.min(n));
+    if train.is_empty() {
+        return Err(TrainError::NoData);
+    }
+    let mut train = train.to_vec();
+    let params = ParamsAdamW {
+        lr: cfg.learning_rate,
+        weight_decay: cfg.weight_decay,
+        ..ParamsAdamW::default()
+    };
+    let mut opt = AdamW::new(vars, params)?;
+    let batches = train.len().div_ceil(cfg.batch_size);
+    let mut images = 0;
+    let mut losses = Vec::with_capacity(cfg.epochs);
+    for epoch in 0..cfg.epochs {
+        let start = Instant::now();
+        train.shuffle(&mut rng);
+        let (mut sum, mut recon, mut kl, mut has_terms) = (0.0, 0.0, 0.0, false);
+        for (b, idx) in train.chunks(cfg.batch_size).enumerate() {
+            let loss = batch_loss(idx, &mut rng)?;
+            opt.backward_step(&loss.total)?;
+            let value = f64::from(loss.total.to_scalar::<f32>()?);
+            sum += value;
+            if let Some((r, k)) = &loss.terms {
+                recon += f64::from(r.to_scalar::<f32>()?);
+                kl += f64::from(k.to_scalar::<f32>()?);
+                has_terms = true;
+            }
+            images += idx.len();
+            progress(&Progress {
+                epoch: epoch + 1,
+                epochs: cfg.epochs,
+                batch: b + 1,
+                batches,
+                images,
+                loss: value,
+            });
+        }
+        let holdout_loss = if holdout.is_empty() {
+            None
+        } else {
+            let mut total = 0.0;
+            for idx in holdout.chunks(cfg.batch_size) {
+                total += f64::from(eval_loss(idx)?) * idx.len() as f64;
+            }
+            Some(total / holdout.len() as f64)
+        };
+        losses.push(EpochLoss {
+            epoch: first_epoch + epoch,
+            train: sum / batches as f64,
+            holdout: holdout_loss,
+            recon: has_terms.then_some(recon / batches as f64),
+            kl: has_terms.then_some(kl / batches as f64),
+            seconds: start.elapsed().as_secs_f64(),
+        });
+    }
+    Ok(losses)
+}
+
+/// The number of the next epoch after `history`.
+fn next_epoch(history: &[EpochLoss]) -> usize {
+    history.last().map_or(1, |l| l.epoch + 1)
+}
+
+/// Appends a run's losses and sample count to the model's metadata.
+fn record<N: Network>(
+    model: &mut Model<N>,
+    samples: usize,
+    cfg: &TrainConfig,
+    losses: &[EpochLoss],
+) {
+    model.meta.losses.extend_from_slice(losses);
+    model.meta.training.samples = samples;
+    model.meta.training.seed = cfg.seed;
+}
+
+fn check_labels(images: usize, labels: usize) -> Result<(), TrainError> {
+    if images == labels {
+        Ok(())
+    } else {
+        Err(TrainError::LabelCount { images, labels })
+    }
+}
+
+/// `idx` as a u32 index tensor.
+fn index_tensor(idx: &[usize]) -> candle_core::Result<Tensor> {
+    let len = idx.len();
+    Tensor::from_vec(idx.iter().map(|&i| i as u32).collect(), len, &Device::Cpu)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::mlp_head::MlpHeadConfig;
+    use crate::policy::net_input::testing::blob_dataset;
+    use crate::policy::resnet8::ResNet8Config;
+    use crate::policy::vae::VaeConfig;
+
+    fn one_batch(epochs: usize) -> TrainConfig {
+        TrainConfig {
+            epochs,
+            batch_size: 16,
+            holdout_fraction: 0.0,
+            ..TrainConfig::default()
+        }
+    }
+
+    #[test]
+    fn e2e_training_lowers_the_loss_and_fine_tunes() -> Result<(), TrainError> {
+        let (images, yaw) = blob_dataset(16, 3);
+        let mut model = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
+        let mut reports = Vec::new();
+        let first = train_e2e(&mut model, &images, &yaw, &one_batch(5), &mut |p| {
+            reports.push(*p)
+        })?;
+        assert_eq!(reports.len(), 5);
+        assert_eq!(reports[4].images, 80);
+        assert_eq!(
+            first.iter().map(|l| l.epoch).collect::<Vec<_>>(),
+            [1, 2, 3, 4, 5]
+        );
+        assert!(first[4].train < first[0].train, "{first:?}");
+        // Fine-tuning starts from the trained weights and numbers its epochs on.
+        let more = train_e2e(&mut model, &images, &yaw, &one_batch(2), &mut |_| {})?;
+        assert_eq!(more[0].epoch, 6);
+        assert!(more[0].train < first[0].train, "{more:?}");
+        assert_eq!(model.meta.losses.len(), 7);
+        assert_eq!(model.meta.training.samples, 16);
+        Ok(())
+    }
+
+    #[test]
+    fn vae_training_lowers_the_loss() -> Result<(), TrainError> {
+        let (images, _) = blob_dataset(8, 4);
+        let mut model = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+        let cfg = TrainConfig {
+            batch_size: 8,
+            ..one_batch(3)
+        };
+        let losses = train_vae(&mut model, &images, &cfg, &mut |_| {})?;
+        assert!(losses[2].train < losses[0].train, "{losses:?}");
+        assert!(losses.iter().all(|l| l.recon.is_some() && l.kl.is_some()));
+        Ok(())
+    }
+
+    #[test]
+    fn head_training_lowers_the_loss_repeatably() -> Result<(), TrainError> {
+        let (images, yaw) = blob_dataset(32, 5);
+        let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+        vae.sha256 = Some("feed".to_string());
+        let cfg = TrainConfig {
+            holdout_fraction: 0.25,
+            ..one_batch(10)
+        };
+        let run = || -> Result<(Model<MlpHead>, Vec<EpochLoss>), TrainError> {
+            let mut head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 7)?;
+            let losses = train_head(&mut head, &vae, &images, &yaw, &cfg, &mut |_| {})?;
+            Ok((head, losses))
+        };
+        let (head, losses) = run()?;
+        assert!(losses[9].train < losses[0].train, "{losses:?}");
+        assert!(losses.iter().all(|l| l.holdout.is_some()));
+        assert_eq!(head.meta.training.encoder_sha256.as_deref(), Some("feed"));
+        // Same seed, same data: the same losses, bit for bit.
+        let (_, again) = run()?;
+        let bits = |l: &[EpochLoss]| l.iter().map(|l| l.train.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&losses), bits(&again));
+        Ok(())
+    }
+
+    #[test]
+    fn bad_inputs_are_refused() -> Result<(), TrainError> {
+        let (images, yaw) = blob_dataset(4, 6);
+        let mut model = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
+        let err = train_e2e(&mut model, &images, &yaw[..3], &one_batch(1), &mut |_| {});
+        assert!(matches!(
+            err,
+            Err(TrainError::LabelCount {
+                images: 4,
+                labels: 3
+            })
+        ));
+        let err = train_e2e(&mut model, &[], &[], &one_batch(1), &mut |_| {});
+        assert!(matches!(err, Err(TrainError::NoData)));
+        Ok(())
+    }
+}

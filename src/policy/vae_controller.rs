@@ -1,0 +1,197 @@
+//! The VAE-based controller (paper, section 3.2.3, Fig. 8): the camera frame resized to
+//! 64×64, the frozen β-VAE encoder's latent mean, the MLP head's yaw rate, clamped to the
+//! command limit. Commands run on the packed batch-1 path (`VaeEncoderFast`,
+//! `MlpHeadFast`); the explanation (Grad-CAM and the decoder's reconstruction) on candle,
+//! on demand.
+
+use std::path::Path;
+use std::time::Instant;
+
+use super::e2e_controller::{LastFrame, clamp_command};
+use super::gradcam::{GradCam, vae_grad_cam};
+use super::mlp_head::{MlpHead, MlpHeadFast};
+use super::net_input;
+use super::vae::{BetaVae, VaeEncoderFast};
+use super::weights::{Model, WeightsError};
+use super::{Controller, Explanation, Observation};
+use crate::camera::Frame;
+
+/// The β-VAE + MLP controller (`vae`).
+pub struct VaeController {
+    vae: Model<BetaVae>,
+    head: Model<MlpHead>,
+    encoder: VaeEncoderFast,
+    head_fast: MlpHeadFast,
+    /// Command limit, deg/s (default: 45, the paper's).
+    pub max_yaw_rate_dps: f32,
+    last: Option<LastFrame>,
+}
+
+impl VaeController {
+    /// A controller flying `head` on `vae`'s encoder (both packed once here), on one thread.
+    pub fn new(vae: Model<BetaVae>, head: Model<MlpHead>) -> candle_core::Result<Self> {
+        let encoder = vae.net.encoder().pack()?;
+        let head_fast = head.net.pack()?;
+        Ok(Self {
+            vae,
+            head,
+            encoder,
+            head_fast,
+            max_yaw_rate_dps: 45.0,
+            last: None,
+        })
+    }
+
+    /// A controller flying the weights in `vae_path` and `head_path` (see `Model::load`);
+    /// refuses a head whose metadata names another encoder file (by SHA-256).
+    pub fn load(
+        vae_path: impl AsRef<Path>,
+        head_path: impl AsRef<Path>,
+    ) -> Result<Self, WeightsError> {
+        let head_path = head_path.as_ref();
+        let vae = Model::<BetaVae>::load(vae_path)?;
+        let head = Model::<MlpHead>::load(head_path)?;
+        if let (Some(expected), Some(found)) = (&head.meta.training.encoder_sha256, &vae.sha256)
+            && expected != found
+        {
+            return Err(WeightsError::EncoderMismatch {
+                path: head_path.to_path_buf(),
+                expected: expected.clone(),
+                found: found.clone(),
+            });
+        }
+        Self::new(vae, head).map_err(|source| WeightsError::Candle {
+            path: head_path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// The β-VAE flown.
+    pub fn vae(&self) -> &Model<BetaVae> {
+        &self.vae
+    }
+
+    /// The MLP head flown.
+    pub fn head(&self) -> &Model<MlpHead> {
+        &self.head
+    }
+
+    /// The β-VAE and the head back, e.g. to fine-tune the head (build a new controller
+    /// afterwards).
+    pub fn into_models(self) -> (Model<BetaVae>, Model<MlpHead>) {
+        (self.vae, self.head)
+    }
+
+    /// Threads for inference: 1 (default) the calling thread, 0 all cores.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.encoder.set_threads(threads);
+    }
+
+    /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
+    pub fn grad_cam(&self) -> Option<candle_core::Result<GradCam>> {
+        let last = self.last.as_ref()?;
+        Some(vae_grad_cam(
+            self.vae.net.encoder(),
+            &self.head.net,
+            &last.input,
+            last.frame_size,
+        ))
+    }
+
+    /// The β-VAE's reconstruction of the last frame's 64×64 input (from the latent mean).
+    pub fn reconstruction(&self) -> Option<candle_core::Result<Frame>> {
+        let last = self.last.as_ref()?;
+        let rebuild = || {
+            let x = self
+                .vae
+                .net
+                .reconstruct(&net_input::to_input(&last.input)?)?;
+            net_input::to_frames(&x)?
+                .pop()
+                .ok_or_else(|| candle_core::Error::Msg("empty reconstruction".to_string()))
+        };
+        Some(rebuild())
+    }
+}
+
+impl Controller for VaeController {
+    fn name(&self) -> &str {
+        "vae"
+    }
+
+    /// The head's yaw rate for the frame's latent mean, clamped to ±`max_yaw_rate_dps`; 0
+    /// without a frame.
+    fn command(&mut self, obs: &Observation<'_>) -> f32 {
+        let Some(frame) = obs.frame else { return 0.0 };
+        let start = Instant::now();
+        let input = net_input::input_frame(frame);
+        let yaw_rate_dps = {
+            let mu = self.encoder.mu(&input);
+            self.head_fast.forward(mu)
+        };
+        self.last = Some(LastFrame {
+            input,
+            frame_size: (frame.width, frame.height),
+            processing_ms: start.elapsed().as_secs_f32() * 1e3,
+        });
+        clamp_command(yaw_rate_dps, self.max_yaw_rate_dps)
+    }
+
+    fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// Processing time, the 64×64 input, its Grad-CAM map (64×64; `grad_cam` also gives it
+    /// at the frame's size) and the reconstruction.
+    fn explain(&self) -> Option<Explanation> {
+        let last = self.last.as_ref()?;
+        Some(Explanation {
+            processing_ms: last.processing_ms,
+            attention: self.grad_cam().and_then(Result::ok).map(|g| g.input),
+            input: Some(last.input.clone()),
+            reconstruction: self.reconstruction().and_then(Result::ok),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::bench::synthetic_frames;
+    use crate::policy::mlp_head::MlpHeadConfig;
+    use crate::policy::vae::VaeConfig;
+
+    #[test]
+    fn commands_clamp_and_explain_with_a_reconstruction() -> candle_core::Result<()> {
+        let vae = Model::<BetaVae>::new(&VaeConfig::paper(), 5)?;
+        let head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 6)?;
+        let frames = synthetic_frames();
+        let x = net_input::to_input(&frames[0])?;
+        let want = head.net.forward(&vae.net.encoder().forward(&x)?.0)?;
+        let want = want.flatten_all()?.to_vec1::<f32>()?[0];
+        let mut c = VaeController::new(vae, head)?;
+        assert_eq!(c.name(), "vae");
+        let obs = Observation {
+            t_s: 0.0,
+            frame: Some(&frames[0]),
+        };
+        assert!((c.command(&obs) - want.clamp(-45.0, 45.0)).abs() < 1e-3);
+        let e = c
+            .explain()
+            .ok_or_else(|| candle_core::Error::Msg("no explanation".into()))?;
+        assert!(e.processing_ms.is_finite() && e.processing_ms >= 0.0);
+        assert_eq!(e.attention.map(|m| (m.width, m.height)), Some((64, 64)));
+        let recon = e
+            .reconstruction
+            .ok_or_else(|| candle_core::Error::Msg("no image".into()))?;
+        assert_eq!(
+            (recon.width, recon.height, recon.rgb.len()),
+            (64, 64, 64 * 64 * 3)
+        );
+        c.max_yaw_rate_dps = 1e-6;
+        assert!(c.command(&obs).abs() <= 1e-6);
+        c.reset();
+        assert!(c.explain().is_none());
+        Ok(())
+    }
+}

@@ -1,0 +1,99 @@
+//! `rivernav train`: tiny runs of each kind write files that load back, and the shipped
+//! weights in `assets/` load.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use rivernav::policy::{BetaVae, MlpHead, Model, ResNet8, RidgeFile};
+
+/// Runs `rivernav train ARGS…` and fails the test with its stderr when it fails.
+fn train(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .arg("train")
+        .args(args)
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .output()
+        .expect("run rivernav");
+    assert!(
+        out.status.success(),
+        "train {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn scratch() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rivernav-train-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch directory");
+    dir
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 temp path")
+}
+
+#[test]
+fn tiny_runs_of_each_kind_write_files_that_load() {
+    let dir = scratch();
+    let tiny = ["--maps", "map1", "--episodes", "1", "--steps", "8"];
+    let tiny = |extra: &[&'static str]| -> Vec<&'static str> {
+        tiny.iter().chain(extra).copied().collect()
+    };
+
+    let vae = dir.join("vae.safetensors");
+    let mut args = vec!["vae", "--maps", "map1", "--views", "8", "--epochs", "1"];
+    args.extend(["--out", s(&vae)]);
+    train(&args);
+    let vae_model = Model::<BetaVae>::load(&vae).expect("the β-VAE loads");
+    assert_eq!(vae_model.meta.training.maps, ["map1"]);
+    assert_eq!(vae_model.meta.losses.len(), 1);
+
+    let head = dir.join("head.safetensors");
+    let mut args = vec!["head"];
+    args.extend(tiny(&["--epochs", "1"]));
+    args.extend(["--vae", s(&vae), "--out", s(&head)]);
+    train(&args);
+    let head_model = Model::<MlpHead>::load(&head).expect("the head loads");
+    assert_eq!(head_model.meta.training.encoder_sha256, vae_model.sha256);
+    assert!(head_model.meta.training.samples > 0);
+
+    let e2e = dir.join("e2e.safetensors");
+    let mut args = vec!["e2e"];
+    args.extend(tiny(&["--epochs", "1"]));
+    args.extend(["--out", s(&e2e)]);
+    train(&args);
+    let e2e_model = Model::<ResNet8>::load(&e2e).expect("the ResNet-8 loads");
+    assert!(e2e_model.meta.training.description.contains("expert"));
+
+    let ridge = dir.join("ridge.safetensors");
+    let mut args = vec!["ridge"];
+    args.extend(tiny(&[]));
+    args.extend(["--out", s(&ridge)]);
+    train(&args);
+    let ridge_file = RidgeFile::load(&ridge).expect("the ridge model loads");
+    assert_eq!(ridge_file.meta.training.samples, 8);
+    assert!(ridge_file.model.lambda > 0.0);
+
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_shipped_weights_load() {
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets");
+    let vae = Model::<BetaVae>::load(assets.join("vae.safetensors")).expect("shipped β-VAE");
+    let head = Model::<MlpHead>::load(assets.join("vae_head.safetensors")).expect("shipped head");
+    assert_eq!(
+        head.meta.training.encoder_sha256, vae.sha256,
+        "the shipped head was trained on the shipped encoder"
+    );
+    Model::<ResNet8>::load(assets.join("e2e.safetensors")).expect("shipped ResNet-8");
+    RidgeFile::load(assets.join("ridge.safetensors")).expect("shipped ridge model");
+    let total: u64 = std::fs::read_dir(&assets)
+        .expect("assets/")
+        .filter_map(|e| e.ok()?.metadata().ok())
+        .map(|m| m.len())
+        .sum();
+    assert!(
+        total < 10_000_000,
+        "assets/ holds {total} bytes, over 10 MB"
+    );
+}

@@ -1,0 +1,114 @@
+//! The embedded viewer under Xvfb on the software Vulkan driver: it lays a recording out,
+//! writes a screenshot and exits 0.
+#![cfg(feature = "viewer")]
+
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+/// A private X server for the test, stopped when dropped.
+struct Xvfb(Child, String);
+
+impl Xvfb {
+    fn start() -> Self {
+        let display = format!(":{}", 90 + std::process::id() % 100);
+        let child = Command::new("Xvfb")
+            .args([
+                display.as_str(),
+                "-screen",
+                "0",
+                "1600x1000x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb must be installed (Debian package xvfb; .ci/run installs it)");
+        std::thread::sleep(Duration::from_millis(800));
+        Xvfb(child, display)
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn view_screenshots_a_laid_out_recording_and_exits_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("f.rrd");
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "fly",
+            "--map",
+            "map1",
+            "--pilot",
+            "expert",
+            "--record",
+            rrd.to_str().unwrap(),
+        ])
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let x = Xvfb::start();
+    let png = dir.path().join("shot.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "view",
+            rrd.to_str().unwrap(),
+            "--screenshot-to",
+            png.to_str().unwrap(),
+            "--window-size",
+            "1024x640",
+        ])
+        .env("DISPLAY", &x.1)
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "view failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).expect("a PNG").to_rgb8();
+    assert!(
+        img.width() >= 1024 && img.height() >= 640,
+        "{}x{}",
+        img.width(),
+        img.height()
+    );
+    // A laid-out viewer is not a blank window: many distinct colours.
+    let mut colours: Vec<[u8; 3]> = img.pixels().step_by(97).map(|p| p.0).collect();
+    colours.sort();
+    colours.dedup();
+    assert!(
+        colours.len() > 200,
+        "only {} colours: blank window?",
+        colours.len()
+    );
+}
+
+#[test]
+fn view_names_missing_and_corrupt_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.rrd");
+    std::fs::write(&bad, b"garbage").unwrap();
+    for (file, needle) in [(dir.path().join("nope.rrd"), "nope.rrd"), (bad, "bad.rrd")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+            .args(["view", file.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        assert!(String::from_utf8_lossy(&out.stderr).contains(needle));
+    }
+}
