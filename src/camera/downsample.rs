@@ -31,8 +31,8 @@ pub fn downsample(frame: &Frame, width: u32, height: u32) -> Frame {
             let mut acc = [0.0f32; 3];
             for &(sx, w) in taps {
                 let i = (y * src_w + sx) * 3;
-                for c in 0..3 {
-                    acc[c] += w * frame.rgb[i + c] as f32;
+                for (a, &v) in acc.iter_mut().zip(&frame.rgb[i..i + 3]) {
+                    *a += w * v as f32;
                 }
             }
             wide[(y * width as usize + ox) * 3..][..3].copy_from_slice(&acc);

@@ -2,6 +2,7 @@
 //! headless from the UAV's pose, with per-pixel labels, a top-down map view and the
 //! network's downsampled input. Knows nothing of controllers, recordings or the command line.
 
+#[allow(clippy::module_inception)]
 mod camera;
 mod downsample;
 mod error;

@@ -358,10 +358,13 @@ fn grid(
     (indices, groups)
 }
 
+/// Crowns (centre, radius) in each grid cell.
+type CrownCells = std::collections::BTreeMap<(i32, i32), Vec<(Vector2<f32>, f32)>>;
+
 /// Tree crowns bucketed on a grid, for how much canopy is over a ground point.
 struct Cover {
     cell_m: f32,
-    cells: std::collections::BTreeMap<(i32, i32), Vec<(Vector2<f32>, f32)>>,
+    cells: CrownCells,
 }
 
 impl Cover {
