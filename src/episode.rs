@@ -50,6 +50,9 @@ pub struct EpisodeConfig {
     pub max_time_s: Option<f32>,
     /// After a failure (default: stop).
     pub on_failure: OnFailure,
+    /// Whether each step measures the clearance to the nearest obstacle for its record
+    /// (default: true; the simulation itself does not need it).
+    pub measure_clearance: bool,
 }
 
 impl Default for EpisodeConfig {
@@ -61,6 +64,7 @@ impl Default for EpisodeConfig {
             seed: 0,
             max_time_s: None,
             on_failure: OnFailure::Stop,
+            measure_clearance: true,
         }
     }
 }
@@ -111,7 +115,7 @@ pub struct StepRecord {
     pub progress_m: f32,
     /// Lateral offset from the centerline, m (left positive).
     pub lateral_m: f32,
-    /// Distance to the nearest obstacle surface (capped at 5 m), m.
+    /// Distance to the nearest obstacle surface (capped at 5 m; NaN when not measured), m.
     pub clearance_m: f32,
     /// Events during this step.
     pub events: Vec<Event>,
@@ -360,7 +364,13 @@ impl<'a> Episode<'a> {
         if self.summary.failures.is_empty() {
             self.summary.distance_before_first_failure_m = self.state.distance_m;
         }
-        let clearance = world.clearance(&observed.position, CLEARANCE_REACH_M);
+        let clearance_m = if self.config.measure_clearance {
+            world
+                .clearance(&observed.position, CLEARANCE_REACH_M)
+                .distance_m
+        } else {
+            f32::NAN
+        };
         Some(StepRecord {
             step: self.summary.steps - 1,
             t_s: observed.t_s,
@@ -374,7 +384,7 @@ impl<'a> Episode<'a> {
             distance_m: observed.distance_m,
             progress_m: observed.progress_m,
             lateral_m: observed_coord.lateral_m,
-            clearance_m: clearance.distance_m,
+            clearance_m,
             events,
         })
     }

@@ -60,9 +60,11 @@ fn time_steps(worlds: &[World], steps: u64, expert: bool) -> f64 {
     let started = Instant::now();
     while done < steps {
         for world in worlds {
+            // The no-pilot case times flight and failure checks alone: no clearance record.
             let config = EpisodeConfig {
                 seed,
                 on_failure: OnFailure::Respawn,
+                measure_clearance: expert,
                 ..Default::default()
             };
             let mut e = Episode::new(world, config);

@@ -138,6 +138,7 @@ impl FlightOpts {
             } else {
                 OnFailure::Stop
             },
+            measure_clearance: true,
         };
         Ok(Setup {
             camera: Default::default(),
