@@ -158,6 +158,7 @@ pub struct Episode<'a> {
     pilot: Option<Pilot>,
     sensor: Option<&'a mut dyn Sensor>,
     supervision: Supervision,
+    pilot_takes_over: bool,
     rng: ChaCha8Rng,
     frame: Option<Frame>,
     summary: Summary,
@@ -183,6 +184,7 @@ impl<'a> Episode<'a> {
             pilot: None,
             sensor: None,
             supervision: Supervision::default(),
+            pilot_takes_over: true,
             rng,
             frame: None,
             summary: Summary {
@@ -213,6 +215,14 @@ impl<'a> Episode<'a> {
         self
     }
 
+    /// Adds a pilot that only labels: it says what it would fly at every step (classic
+    /// DAgger) but never takes control from the agent.
+    pub fn with_labelling_pilot(mut self, pilot: Pilot) -> Self {
+        self.pilot = Some(pilot);
+        self.pilot_takes_over = false;
+        self
+    }
+
     /// Gives the episode a camera; its frame is what the agent sees.
     pub fn with_sensor(mut self, sensor: &'a mut dyn Sensor) -> Self {
         self.sensor = Some(sensor);
@@ -227,6 +237,11 @@ impl<'a> Episode<'a> {
     /// The frame rendered in the last step.
     pub fn frame(&self) -> Option<&Frame> {
         self.frame.as_ref()
+    }
+
+    /// The agent, if one flies.
+    pub fn agent(&self) -> Option<&(dyn Controller + 'a)> {
+        self.agent.as_deref()
     }
 
     /// The agent's account of its last command, if it gives one.
@@ -272,6 +287,7 @@ impl<'a> Episode<'a> {
             .map(|p| p.command(world, &observed, flight));
         let mut events = Vec::new();
         let control = match (agent_dps, &self.pilot) {
+            (Some(_), Some(_)) if !self.pilot_takes_over => Control::Agent,
             (Some(agent), Some(pilot)) => {
                 let p = &pilot.profile;
                 let (lookahead, margin) = match self.supervision.control {
@@ -334,7 +350,8 @@ impl<'a> Episode<'a> {
                 self.done = true;
                 events.push(Event::Finished);
             }
-            Verdict::Failed(failure) => {
+            Verdict::Failed(mut failure) => {
+                failure.water_in_view = self.sensor.as_ref().and_then(|s| s.water_in_view());
                 if self.summary.failures.is_empty() {
                     self.summary.distance_before_first_failure_m = self.state.distance_m;
                 }

@@ -62,6 +62,30 @@ pub struct Failure {
     pub cause: FailureCause,
     /// The obstacle hit, by index into `World::obstacles`.
     pub obstacle: Option<u32>,
+    /// Whether the UAV was in the shadow of vegetation (`World::shaded`).
+    #[serde(default)]
+    pub in_shadow: bool,
+    /// Share of the last camera frame that showed water, 0–1 (none without a camera).
+    #[serde(default)]
+    pub water_in_view: Option<f32>,
+}
+
+/// Below this share of water pixels, a frame has "no river in view".
+pub const NO_RIVER_IN_VIEW: f32 = 0.02;
+
+impl Failure {
+    /// The failure's tags for hot-spot statistics: its cause, then `no_river_in_view` and
+    /// `in_shadow` where they apply.
+    pub fn tags(&self) -> Vec<&'static str> {
+        let mut tags = vec![self.cause.name()];
+        if self.water_in_view.is_some_and(|w| w < NO_RIVER_IN_VIEW) {
+            tags.push("no_river_in_view");
+        }
+        if self.in_shadow {
+            tags.push("in_shadow");
+        }
+        tags
+    }
 }
 
 /// What counts as failure and success.
@@ -108,6 +132,8 @@ pub fn check(
             progress_m: coord.s_m,
             cause,
             obstacle,
+            in_shadow: world.shaded(&state.position),
+            water_in_view: None,
         })
     };
     match world.contact(&state.position, flight.radius_m, coord) {

@@ -7,10 +7,14 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod dagger;
 pub mod episode;
+pub mod eval;
+pub mod experiment;
 pub mod failure;
 pub mod flight;
 pub mod inspect;
+pub mod mcap;
 pub mod pilot;
 pub mod policy;
 pub mod record;

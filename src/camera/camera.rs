@@ -57,6 +57,7 @@ pub struct Camera {
     scenes: Vec<Scene>,
     targets: Vec<Target>,
     error: Option<CameraError>,
+    water_in_view: Option<f32>,
 }
 
 /// What one view draws.
@@ -136,6 +137,7 @@ impl Camera {
             scenes: Vec::new(),
             targets: Vec::new(),
             error: None,
+            water_in_view: None,
             gpu,
         })
     }
@@ -504,9 +506,13 @@ impl Sensor for Camera {
     /// Renders the frame; if rendering fails, returns a black frame and keeps the error for
     /// `Camera::take_error`.
     fn observe(&mut self, world: &World, state: &FlightState) -> Frame {
-        match self.render(world, state) {
-            Ok(frame) => frame,
+        match self.capture(world, state) {
+            Ok(c) => {
+                self.water_in_view = Some(c.labels.share_all(Label::Water));
+                c.frame
+            }
             Err(e) => {
+                self.water_in_view = None;
                 self.error = Some(e);
                 let (w, h) = (self.params.width, self.params.height);
                 Frame {
@@ -516,6 +522,10 @@ impl Sensor for Camera {
                 }
             }
         }
+    }
+
+    fn water_in_view(&self) -> Option<f32> {
+        self.water_in_view
     }
 }
 

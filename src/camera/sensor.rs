@@ -8,4 +8,9 @@ use crate::world::World;
 pub trait Sensor {
     /// Renders what the camera sees from `state`.
     fn observe(&mut self, world: &World, state: &FlightState) -> Frame;
+    /// Share of the last observed frame that shows water, 0–1, when the sensor knows it
+    /// (tags failures with "no river in view").
+    fn water_in_view(&self) -> Option<f32> {
+        None
+    }
 }

@@ -18,6 +18,27 @@ pub enum BenchCommand {
     Sim(SimArgs),
     /// Camera frames per second at 320×240, including readback, and the adapter.
     Camera(CameraArgs),
+    /// Wall time of one DAgger iteration per controller (demonstrations, then one agent
+    /// iteration on the maps), split into rendering, features, inference, simulation,
+    /// retraining and I/O.
+    Dagger(DaggerBenchArgs),
+}
+
+/// Flags of `bench dagger`.
+#[derive(Debug, Args)]
+pub struct DaggerBenchArgs {
+    /// Controllers to time, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = ["ridge".to_string(), "e2e".to_string(), "vae".to_string()])]
+    controllers: Vec<String>,
+    /// The pilot.
+    #[arg(long, default_value = "11")]
+    pilot: String,
+    /// Control steps per flight.
+    #[arg(long, default_value_t = 300)]
+    steps: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Flags of `bench camera`.
@@ -50,7 +71,93 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Sim(a) => sim(a),
         BenchCommand::Camera(a) => camera(a),
+        BenchCommand::Dagger(a) => dagger(a),
     }
+}
+
+/// Times iteration 0 and iteration 1 of a DAgger run per controller in a scratch folder.
+fn dagger(a: &DaggerBenchArgs) -> anyhow::Result<()> {
+    use rivernav::dagger::{ControllerKind, DaggerConfig, Mode, RunOptions, TrainingBudget};
+    let pilot = PilotProfile::named(&a.pilot)?;
+    let mut camera = Camera::new(CameraParams::default())?;
+    let encoder = rivernav::policy::assets_dir().join("vae.safetensors");
+    let mut rows = Vec::new();
+    for name in &a.controllers {
+        let controller = ControllerKind::parse(name)
+            .ok_or_else(|| anyhow::anyhow!("unknown controller '{name}': use ridge, e2e or vae"))?;
+        let dir = std::env::temp_dir().join(format!(
+            "rivernav-bench-dagger-{}-{name}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        let config = DaggerConfig {
+            controller,
+            pilot: pilot.clone(),
+            iterations: 1,
+            mode: Mode::Intervention,
+            maps: TRAINING_MAPS.map(String::from).to_vec(),
+            steps_per_flight: a.steps,
+            seed: 0,
+            camera_size: [320, 240],
+            budget: TrainingBudget::default(),
+            encoder_sha256: None,
+        };
+        let options = RunOptions {
+            out: &dir,
+            resume: false,
+            record: false,
+            encoder: &encoder,
+        };
+        let started = Instant::now();
+        let reports = rivernav::dagger::run(&config, &options, &mut camera, &mut |_| {})?;
+        let wall = started.elapsed().as_secs_f64();
+        let _ = std::fs::remove_dir_all(&dir);
+        for r in &reports {
+            let t = &r.timings;
+            rows.push(json!({
+                "controller": name, "iteration": r.iteration, "wall_s": t.total_s(),
+                "render_s": t.render_s, "features_s": t.features_s, "inference_s": t.inference_s,
+                "simulation_s": t.simulation_s, "training_s": t.training_s, "io_s": t.io_s,
+                "new_samples": r.new_samples, "intervention_rate": r.combined.intervention_rate,
+            }));
+        }
+        if !a.json {
+            eprintln!("{name}: {wall:.1} s for iterations 0 and 1");
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!(
+            "{:>6} {:>4} {:>8} {:>8} {:>9} {:>10} {:>11} {:>9} {:>6} {:>7}",
+            "ctrl",
+            "iter",
+            "wall s",
+            "render",
+            "features",
+            "inference",
+            "simulation",
+            "training",
+            "io",
+            "samples"
+        );
+        for r in &rows {
+            println!(
+                "{:>6} {:>4} {:>8.1} {:>8.1} {:>9.1} {:>10.1} {:>11.1} {:>9.1} {:>6.1} {:>7}",
+                r["controller"].as_str().unwrap_or(""),
+                r["iteration"],
+                r["wall_s"].as_f64().unwrap_or(0.0),
+                r["render_s"].as_f64().unwrap_or(0.0),
+                r["features_s"].as_f64().unwrap_or(0.0),
+                r["inference_s"].as_f64().unwrap_or(0.0),
+                r["simulation_s"].as_f64().unwrap_or(0.0),
+                r["training_s"].as_f64().unwrap_or(0.0),
+                r["io_s"].as_f64().unwrap_or(0.0),
+                r["new_samples"],
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Steps episodes over the training maps until `steps` steps have run; returns steps/s.

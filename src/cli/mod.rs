@@ -2,8 +2,12 @@
 
 mod bench;
 mod compare;
+mod dagger;
+mod experiment;
 mod fly;
+mod hotspots;
 mod maps;
+mod mcap;
 mod snapshot;
 mod train;
 mod view;
@@ -35,6 +39,19 @@ enum Command {
     View(view::ViewArgs),
     /// Train a network or the ridge model on simulated expert data; writes safetensors + JSON.
     Train(train::TrainArgs),
+    /// Intervention-based DAgger: the pilot demonstrates, then watches the agent, takes
+    /// over when it is about to fail, and the policy is retrained on the takeovers.
+    Dagger(dagger::DaggerArgs),
+    /// Write a flight recording as MCAP with Foxglove's schemas (opens in Foxglove and Rerun).
+    ExportMcap(mcap::ExportMcapArgs),
+    /// Run a controller over the camera images of an MCAP file into a recording.
+    ReplayMcap(mcap::ReplayMcapArgs),
+    /// The paper's evaluation: DAgger for 15 pilots, test flights, robustness, baselines,
+    /// a report with figures and statistics; shardable across a batch scheduler.
+    #[command(subcommand)]
+    Experiment(experiment::ExperimentCommand),
+    /// Crash hot-spots over many flight recordings: heat maps, causes, lead-up frames.
+    Hotspots(hotspots::HotspotsArgs),
     /// Benchmarks (run them in release mode).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -50,6 +67,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Snapshot(a) => snapshot::run(&a),
         Command::View(a) => view::run(&a),
         Command::Train(a) => train::run(&a),
+        Command::Dagger(a) => dagger::run_dagger(&a),
+        Command::Hotspots(a) => hotspots::run(&a),
+        Command::Experiment(e) => experiment::run(&e),
         Command::Bench(b) => bench::run(&b),
+        Command::ExportMcap(a) => mcap::export(&a),
+        Command::ReplayMcap(a) => mcap::replay_mcap(&a),
     }
 }

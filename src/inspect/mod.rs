@@ -1,12 +1,17 @@
 //! Inspecting recordings: reading them back, merging flights for comparison, and (with
 //! the `viewer` feature) the embedded Rerun viewer.
 
+mod hotspots;
 mod merge;
 mod read;
 #[cfg(feature = "viewer")]
 mod viewer;
 
+pub use hotspots::{
+    FoundFailure, Hotspot, HotspotError, HotspotReport, TAGS, analyse, find_recordings, map_entity,
+};
 pub use merge::{Merge, MergeError, MergedFlight};
+pub use read::Stamp;
 pub use read::{ReadError, Recording};
 #[cfg(feature = "viewer")]
 pub use viewer::{ViewError, ViewOptions, ViewReport, has_display, view};

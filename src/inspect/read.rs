@@ -172,3 +172,142 @@ impl Recording {
             .find_map(|t| serde_json::from_str(t.as_str()).ok())
     }
 }
+
+/// When a row was logged on the flight timelines.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stamp {
+    /// Sim time since the flight began, s.
+    pub t_s: f64,
+    /// Control step.
+    pub step: i64,
+}
+
+/// Per-step rows of one entity, read back as plain values (for exports and checks). Each
+/// returns the rows logged on both flight timelines, in step order; static rows are left out.
+impl Recording {
+    /// The first value of each row of a `Scalars` entity.
+    pub fn scalars(&self, entity: &str) -> Vec<(Stamp, f64)> {
+        self.timed::<rerun::components::Scalar>(entity, rerun::Scalars::descriptor_scalars())
+            .into_iter()
+            .filter_map(|(s, v)| Some((s, v.first()?.0.0)))
+            .collect()
+    }
+
+    /// The bytes (JPEG or PNG) of each row of an `EncodedImage` entity.
+    pub fn encoded_images(&self, entity: &str) -> Vec<(Stamp, Vec<u8>)> {
+        self.timed::<rerun::components::Blob>(entity, rerun::EncodedImage::descriptor_blob())
+            .into_iter()
+            .filter_map(|(s, v)| Some((s, v.first()?.0.to_vec())))
+            .collect()
+    }
+
+    /// The first position of each row of a `Points2D` entity.
+    pub fn points2d(&self, entity: &str) -> Vec<(Stamp, [f32; 2])> {
+        self.timed::<rerun::components::Position2D>(entity, rerun::Points2D::descriptor_positions())
+            .into_iter()
+            .filter_map(|(s, v)| Some((s, v.first()?.0.0)))
+            .collect()
+    }
+
+    /// The first strip of each row of a `LineStrips2D` entity.
+    pub fn strips2d(&self, entity: &str) -> Vec<(Stamp, Vec<[f32; 2]>)> {
+        self.timed::<rerun::components::LineStrip2D>(
+            entity,
+            rerun::LineStrips2D::descriptor_strips(),
+        )
+        .into_iter()
+        .filter_map(|(s, v)| Some((s, v.first()?.0.iter().map(|p| p.0).collect())))
+        .collect()
+    }
+
+    /// Level (`INFO`, `WARN`, `ERROR`, empty when none) and text of each row of a `TextLog`
+    /// entity.
+    pub fn text_log(&self, entity: &str) -> Vec<(Stamp, String, String)> {
+        let mut rows = Vec::new();
+        for c in self.entity_chunks(entity) {
+            let texts = chunk_rows::<rerun::components::Text>(c, rerun::TextLog::descriptor_text());
+            let levels = chunk_rows::<rerun::components::TextLogLevel>(
+                c,
+                rerun::TextLog::descriptor_level(),
+            );
+            // Rows without a level leave gaps in its column, so only a full column pairs up.
+            let paired = levels.len() == texts.len();
+            for (i, (stamp, text)) in texts.into_iter().enumerate() {
+                let Some(text) = text.first() else { continue };
+                let level = levels
+                    .get(i)
+                    .filter(|_| paired)
+                    .and_then(|(_, l)| l.first())
+                    .map_or_else(String::new, |l| l.as_str().to_string());
+                rows.push((stamp, level, text.as_str().to_string()));
+            }
+        }
+        rows.sort_by_key(|(s, ..)| s.step);
+        rows
+    }
+
+    /// What flight `id` was (map, configuration, controller), as its recording stored it.
+    pub fn flight_meta(&self, id: &str) -> Option<crate::episode::FlightMeta> {
+        let entity = schema::flight_entity(id, schema::META);
+        let text = rerun::TextDocument::descriptor_text().component;
+        self.chunks
+            .iter()
+            .filter(|c| c.entity_path().to_string().trim_start_matches('/') == entity)
+            .flat_map(|c| {
+                c.iter_component::<rerun::components::Text>(text)
+                    .flat_map(|batch| batch.to_vec())
+                    .collect::<Vec<_>>()
+            })
+            .find_map(|t| {
+                // The metadata is markdown around one fenced JSON block.
+                let body = t.as_str().split_once("```json")?.1.rsplit_once("```")?.0;
+                serde_json::from_str(body).ok()
+            })
+    }
+
+    /// The component batches of `entity`'s rows with both flight timelines, in step order.
+    fn timed<C: rerun::Component + Clone>(
+        &self,
+        entity: &str,
+        descriptor: rerun::ComponentDescriptor,
+    ) -> Vec<(Stamp, Vec<C>)> {
+        let mut rows: Vec<_> = self
+            .entity_chunks(entity)
+            .flat_map(|c| chunk_rows::<C>(c, descriptor.clone()))
+            .collect();
+        // Stable: rows of one step keep their file order.
+        rows.sort_by_key(|(s, _)| s.step);
+        rows
+    }
+
+    /// The temporal chunks of `entity`.
+    fn entity_chunks<'a>(&'a self, entity: &'a str) -> impl Iterator<Item = &'a Chunk> + 'a {
+        let entity = entity.trim_start_matches('/');
+        self.chunks.iter().filter(move |c| {
+            !c.is_static() && c.entity_path().to_string().trim_start_matches('/') == entity
+        })
+    }
+}
+
+/// The rows of one chunk that hold `descriptor`'s component and both flight timelines.
+fn chunk_rows<C: rerun::Component + Clone>(
+    c: &Chunk,
+    descriptor: rerun::ComponentDescriptor,
+) -> Vec<(Stamp, Vec<C>)> {
+    let component = descriptor.component;
+    let sim = rerun::TimelineName::from_static_str(schema::TIMELINE_SIM);
+    let step = rerun::TimelineName::from_static_str(schema::TIMELINE_STEP);
+    let times = c.iter_component_indices(sim, component);
+    let steps = c.iter_component_indices(step, component);
+    times
+        .zip(steps)
+        .zip(c.iter_component::<C>(component))
+        .map(|(((t, _), (k, _)), batch)| {
+            let stamp = Stamp {
+                t_s: t.as_i64() as f64 * 1e-9,
+                step: k.as_i64(),
+            };
+            (stamp, batch.to_vec())
+        })
+        .collect()
+}

@@ -111,6 +111,10 @@ impl Controller for E2eController {
         self.last = None;
     }
 
+    fn processing_ms(&self) -> Option<f32> {
+        self.last.as_ref().map(|l| l.processing_ms)
+    }
+
     /// Processing time, the 64×64 input and its Grad-CAM map (64×64; `grad_cam` also gives
     /// it at the frame's size).
     fn explain(&self) -> Option<Explanation> {

@@ -35,7 +35,10 @@ pub use mlp_head::{MlpHead, MlpHeadConfig, MlpHeadFast};
 pub use net_input::{INPUT_NORMALISATION, INPUT_PX, input_frame, to_input};
 pub use registry::{CONTROLLER_NAMES, ControllerError, Loaded, assets_dir, load_controller};
 pub use resnet8::{ResNet8, ResNet8Config, ResNet8Fast};
-pub use train::{Progress, TrainConfig, TrainError, train_e2e, train_head, train_vae};
+pub use train::{
+    Progress, TrainConfig, TrainError, encode_latents, train_e2e, train_head,
+    train_head_on_latents, train_vae,
+};
 pub use vae::{BetaVae, VaeConfig, VaeEncoder, VaeEncoderFast, VaeLoss, bce_with_logits_per_image};
 pub use vae_controller::VaeController;
 pub use weights::{
@@ -61,8 +64,19 @@ pub trait Controller {
     fn command(&mut self, obs: &Observation<'_>) -> f32;
     /// Forgets state kept from earlier frames (after a respawn).
     fn reset(&mut self) {}
-    /// How the last command came about (processing time, attention, reconstruction).
+    /// How the last command came about (processing time, attention, reconstruction); may
+    /// cost more than the command itself (Grad-CAM runs a backward pass).
     fn explain(&self) -> Option<Explanation> {
+        None
+    }
+    /// The last command's processing time, ms: `explain`'s first field, without the cost
+    /// of the rest.
+    fn processing_ms(&self) -> Option<f32> {
+        self.explain().map(|e| e.processing_ms)
+    }
+    /// The hand-made features of the last frame, for controllers that compute them (the
+    /// DAgger data set keeps them instead of recomputing).
+    fn features(&self) -> Option<&[f32]> {
         None
     }
 }

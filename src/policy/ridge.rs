@@ -366,16 +366,10 @@ impl RidgeController {
         self.extractor.set_threads(threads);
     }
 
-    /// The features of the last frame commanded on (none since the last reset).
-    pub fn last_features(&self) -> Option<&[f32]> {
-        self.processing_ms.map(|_| &self.features[..])
-    }
-
     /// Each window's share of the last command (before clamping), as `[row][col]`, deg/s;
     /// see `RidgeModel::contributions`.
     pub fn contributions(&self) -> Option<[[f32; GRID_COLS]; GRID_ROWS]> {
-        self.last_features()
-            .and_then(|f| self.model.contributions(f))
+        self.features().and_then(|f| self.model.contributions(f))
     }
 }
 
@@ -400,6 +394,15 @@ impl Controller for RidgeController {
     fn reset(&mut self) {
         self.extractor.reset();
         self.processing_ms = None;
+    }
+
+    fn processing_ms(&self) -> Option<f32> {
+        self.processing_ms
+    }
+
+    /// The features of the last frame commanded on (none since the last reset).
+    fn features(&self) -> Option<&[f32]> {
+        self.processing_ms.map(|_| &self.features[..])
     }
 
     /// Processing time, and as attention the windows' contributions (`contributions`) as
@@ -593,7 +596,7 @@ mod tests {
                 frame: Some(frame),
             });
         }
-        let features = c.last_features().unwrap().to_vec();
+        let features = c.features().unwrap().to_vec();
         let map = c.contributions().unwrap();
         let total: f32 = map.iter().flatten().sum::<f32>() + c.model.bias;
         assert!((total - c.model.predict(&features)).abs() < 1e-3);

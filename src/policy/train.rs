@@ -188,7 +188,22 @@ pub fn train_head(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Vec<EpochLoss>, TrainError> {
     check_labels(images.len(), yaw_rate_dps.len())?;
-    let latents = encode_all(&vae.net, images)?;
+    let latents = encode_latents(vae, images)?;
+    train_head_on_latents(model, vae, &latents, yaw_rate_dps, cfg, progress)
+}
+
+/// `train_head` on latent means already computed with `encode_latents` (DAgger caches
+/// them per sample, since the encoder stays frozen).
+pub fn train_head_on_latents(
+    model: &mut Model<MlpHead>,
+    vae: &Model<BetaVae>,
+    latents: &Tensor,
+    yaw_rate_dps: &[f32],
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Vec<EpochLoss>, TrainError> {
+    let n = latents.dim(0)?;
+    check_labels(n, yaw_rate_dps.len())?;
     let vars = model.varmap.all_vars();
     let head = &model.net;
     let scale = f64::from(head.output_scale_dps());
@@ -201,7 +216,7 @@ pub fn train_head(
             .mean_all()
     };
     let losses = fit(
-        images.len(),
+        n,
         cfg,
         vars,
         next_epoch(&model.meta.losses),
@@ -214,24 +229,29 @@ pub fn train_head(
         },
         &mut |idx| mse(idx)?.to_scalar::<f32>(),
     )?;
-    record(model, images.len(), cfg, &losses);
+    record(model, n, cfg, &losses);
     model.meta.training.encoder_sha256 = vae.sha256.clone();
     Ok(losses)
 }
 
-/// The latent means of all `images` (`N × 64`), in batches, evaluation mode, detached.
-fn encode_all(vae: &BetaVae, images: &[Frame]) -> candle_core::Result<Tensor> {
+/// The latent means of all `images` (`N × 64`) under `vae`'s encoder, in batches,
+/// evaluation mode, detached.
+pub fn encode_latents(vae: &Model<BetaVae>, images: &[Frame]) -> candle_core::Result<Tensor> {
     let all: Vec<usize> = (0..images.len()).collect();
     let parts = all
         .chunks(128)
         .map(|idx| {
             Ok(vae
+                .net
                 .encoder()
                 .forward(&net_input::to_batch(images, idx)?)?
                 .0
                 .detach())
         })
         .collect::<candle_core::Result<Vec<_>>>()?;
+    if parts.is_empty() {
+        return Tensor::zeros((0, vae.net.latent_dim()), DType::F32, &Device::Cpu);
+    }
     Tensor::cat(&parts, 0)
 }
 

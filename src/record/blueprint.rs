@@ -2,8 +2,8 @@
 
 use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
-    Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView, Tabs,
-    TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
+    BarChartView, Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
+    Spatial2DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
 
 use super::schema::{self, flight, flight_entity};
@@ -161,5 +161,94 @@ pub fn compare_blueprint(ids: &[String]) -> Blueprint {
     finish(
         Vertical::new([ContainerLike::from(top), ContainerLike::from(columns)])
             .with_row_shares([0.55, 0.45]),
+    )
+}
+
+/// The layout of a replay (`replay-mcap`, no map): the camera with its attention overlay
+/// (and the network views when `network`) on top, the controller's command, then the
+/// events and metadata.
+pub fn replay_blueprint(id: &str, network: bool) -> Blueprint {
+    let ids = [id.to_string()];
+    let mut top = vec![ContainerLike::from(camera_view(id))];
+    if network {
+        top.push(ContainerLike::from(network_view(id)));
+    }
+    finish(
+        Vertical::new([
+            ContainerLike::from(Horizontal::new(top)),
+            ContainerLike::from(yaw_view("Controller command (deg/s)".into(), &ids)),
+            ContainerLike::from(events_and_meta(&ids)),
+        ])
+        .with_row_shares([0.5, 0.3, 0.2]),
+    )
+}
+
+/// The layout of a hot-spots recording: each map with its heat map (tabs) on the left; the
+/// cause bar charts, each hot-spot's lead-up frames and the summary table on the right.
+/// `maps` are entity names (`inspect::map_entity`); bar charts per controller or map are
+/// shown when `by_controller` / `by_map` name more than one.
+pub fn hotspots_blueprint(
+    maps: &[String],
+    hotspots: usize,
+    by_controller: &[String],
+    by_map: &[String],
+) -> Blueprint {
+    let map_tabs = Tabs::new(maps.iter().map(|m| {
+        ContainerLike::from(
+            Spatial2DView::new(format!("{m}: failure heat map, hot-spots (white)"))
+                .with_origin(format!("/maps/{m}")),
+        )
+    }));
+    let mut charts = vec![ContainerLike::from(
+        BarChartView::new("Failures per cause (order in the summary)").with_origin("/causes/all"),
+    )];
+    for (group, names) in [("by_controller", by_controller), ("by_map", by_map)] {
+        if names.len() > 1 {
+            charts.extend(names.iter().map(|n| {
+                ContainerLike::from(
+                    BarChartView::new(format!("{n}: failures per cause"))
+                        .with_origin(format!("/causes/{group}/{n}")),
+                )
+            }));
+        }
+    }
+    let frames = Tabs::new((0..hotspots).map(|k| {
+        let root = schema::hotspot(k);
+        ContainerLike::from(
+            Vertical::new([
+                ContainerLike::from(
+                    Spatial2DView::new(format!(
+                        "hot-spot #{}: last 2 s before each failure",
+                        k + 1
+                    ))
+                    .with_origin(format!("/{root}/camera")),
+                ),
+                ContainerLike::from(
+                    TextLogView::new(format!("hot-spot #{}: failures", k + 1))
+                        .with_origin(format!("/{root}/info")),
+                ),
+            ])
+            .with_row_shares([0.8, 0.2]),
+        )
+    }));
+    let summary =
+        TextDocumentView::new("Summary").with_origin(format!("/{}", schema::HOTSPOTS_SUMMARY));
+    let right = Vertical::new([
+        ContainerLike::from(Tabs::new(charts)),
+        ContainerLike::from(frames),
+        ContainerLike::from(summary),
+    ])
+    .with_row_shares([0.3, 0.4, 0.3]);
+    Blueprint::new(
+        Horizontal::new([ContainerLike::from(map_tabs), ContainerLike::from(right)])
+            .with_column_shares([0.55, 0.45]),
+    )
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    .with_time_panel(
+        TimePanel::new()
+            .with_state(PanelState::Collapsed)
+            .with_timeline(schema::TIMELINE_HOTSPOT)
+            .with_play_state(PlayState::Playing),
     )
 }

@@ -40,12 +40,10 @@ impl PendingFile {
         if !parent.is_dir() {
             return Err(err(format!("folder '{}' does not exist", parent.display())));
         }
-        let mut name = path
-            .file_name()
-            .ok_or_else(|| err("no file name".into()))?
-            .to_os_string();
-        name.push(".partial");
-        let partial = parent.join(name);
+        if path.file_name().is_none() {
+            return Err(err("no file name".into()));
+        }
+        let partial = partial_path(path);
         fs::File::create(&partial).map_err(|e| err(e.to_string()))?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -73,6 +71,40 @@ impl PendingFile {
         self.committed = true;
         Ok(self.path.clone())
     }
+}
+
+/// `NAME.partial` beside `path`: where `PendingFile` writes it until it is complete.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Writes `bytes` to `path` atomically and durably: into `NAME.partial` (creating missing
+/// folders), synced, then renamed; a kill at any moment leaves the old file or the new one.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<PathBuf, OutputError> {
+    let err = |e: std::io::Error| OutputError {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        fs::create_dir_all(dir).map_err(err)?;
+    }
+    let file = PendingFile::create(path)?;
+    {
+        use std::io::Write;
+        let mut f = fs::File::create(file.partial_path()).map_err(err)?;
+        f.write_all(bytes).map_err(err)?;
+        f.sync_all().map_err(err)?;
+    }
+    let done = file.commit()?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && let Ok(d) = fs::File::open(dir)
+    {
+        // Make the rename itself durable.
+        let _ = d.sync_all();
+    }
+    Ok(done)
 }
 
 impl Drop for PendingFile {

@@ -210,7 +210,7 @@ impl<'r> FlightRecorder<'r> {
             Event::Failure(f) => (
                 format!(
                     "failure: {} at ({:.1}, {:.1}) m, {:.1} m along the river",
-                    f.cause.name(),
+                    f.tags().join(", "),
                     f.position.x,
                     f.position.y,
                     f.progress_m
@@ -288,11 +288,14 @@ impl<'r> FlightRecorder<'r> {
             &Points2D::new(f.iter().map(|f| map_xy(f.position.x, f.position.y)))
                 .with_radii([0.8])
                 .with_colors([colors::FAILURE])
-                .with_labels(
-                    f.iter().map(|f| {
-                        format!("{}: {} at {:.0} m", self.id, f.cause.name(), f.progress_m)
-                    }),
-                )
+                .with_labels(f.iter().map(|f| {
+                    format!(
+                        "{}: {} at {:.0} m",
+                        self.id,
+                        f.tags().join(", "),
+                        f.progress_m
+                    )
+                }))
                 .with_show_labels(true)
                 .with_draw_order(20.0),
         )?;

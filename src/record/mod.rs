@@ -8,14 +8,17 @@ mod file;
 mod flight;
 mod images;
 mod map;
+mod replay;
 pub mod schema;
 
-pub use blueprint::{Views, compare_blueprint, flight_blueprint};
+pub use blueprint::replay_blueprint;
+pub use blueprint::{Views, compare_blueprint, flight_blueprint, hotspots_blueprint};
 pub use compare::{log_summary_table, summary_table};
-pub use file::{OutputError, PendingFile};
+pub use file::{OutputError, PendingFile, partial_path, write_atomically};
 pub use flight::FlightRecorder;
 pub use images::{ImageWriter, heatmap_png, jpeg};
 pub use map::{log_map, map_xy};
+pub use replay::ReplayRecorder;
 
 use std::path::{Path, PathBuf};
 

@@ -76,3 +76,13 @@ pub const FRUSTUM: &str = "uav/frustum";
 
 /// Summary table of a comparison (markdown, static).
 pub const COMPARE_SUMMARY: &str = "compare/summary";
+
+/// Timeline of a hot-spots recording's lead-up frames (one tick per frame).
+pub const TIMELINE_HOTSPOT: &str = "hotspot_frame";
+/// Counts and hot-spots of a hot-spots recording (markdown, static).
+pub const HOTSPOTS_SUMMARY: &str = "hotspots/summary";
+
+/// Root of hot-spot `k`'s lead-up frames (from 0; shown as #k+1).
+pub fn hotspot(k: usize) -> String {
+    format!("hotspots/{}", k + 1)
+}

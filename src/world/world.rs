@@ -163,6 +163,20 @@ impl World {
         None
     }
 
+    /// Whether vegetation stands between `p` and the sun: a march towards the sun, from
+    /// 1 m off `p` (so that an obstacle touching `p` does not count) up to 40 m, in 0.5 m
+    /// steps, meets an obstacle.
+    pub fn shaded(&self, p: &Vector3<f32>) -> bool {
+        let sun = self.appearance.lighting.sun_dir;
+        (2..=80).any(|k| {
+            let q = p + sun * (0.5 * k as f32);
+            self.index
+                .near(q.xy())
+                .iter()
+                .any(|&i| self.obstacles[i as usize].shape.distance(&q) < 0.0)
+        })
+    }
+
     /// Distance from `p` to the nearest obstacle surface, up to `reach_m`.
     pub fn clearance(&self, p: &Vector3<f32>, reach_m: f32) -> Clearance {
         let mut best = Clearance {

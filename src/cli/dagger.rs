@@ -1,0 +1,220 @@
+//! `rivernav dagger`: intervention-based DAgger with a simulated pilot, with progress bars
+//! per iteration and map and a summary table per iteration at the end.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use rivernav::camera::{Camera, CameraParams};
+use rivernav::dagger::{
+    ControllerKind, DaggerConfig, IterationReport, Mode, Progress, RunOptions, TrainingBudget, run,
+};
+use rivernav::pilot::PilotProfile;
+use rivernav::policy::{BetaVae, Model, assets_dir};
+use rivernav::world::TRAINING_MAPS;
+
+fn parse_controller(s: &str) -> Result<ControllerKind, String> {
+    ControllerKind::parse(s)
+        .ok_or_else(|| format!("'{s}' is not trained by DAgger: use ridge, e2e or vae"))
+}
+
+fn parse_mode(s: &str) -> Result<Mode, String> {
+    match s {
+        "intervention" => Ok(Mode::Intervention),
+        "classic" => Ok(Mode::Classic),
+        _ => Err(format!("unknown mode '{s}': use intervention or classic")),
+    }
+}
+
+/// Flags of `dagger`.
+#[derive(Debug, Args)]
+pub struct DaggerArgs {
+    /// The controller type to train: ridge, e2e or vae.
+    #[arg(long, value_parser = parse_controller)]
+    controller: ControllerKind,
+    /// The pilot: a Table 2 number 1–15, `pilotN`, `expert` or `beginner`.
+    #[arg(long)]
+    pilot: String,
+    /// DAgger iterations after the pilot's demonstrations (iteration 0).
+    #[arg(long, default_value_t = 3)]
+    iterations: u32,
+    /// How labels are gathered: intervention (the pilot takes over when the agent is about
+    /// to fail; the paper's) or classic (the pilot labels every frame the agent sees).
+    #[arg(long, value_parser = parse_mode, default_value = "intervention")]
+    mode: Mode,
+    /// Maps flown each iteration, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = TRAINING_MAPS.map(String::from))]
+    maps: Vec<String>,
+    /// Control steps per flight (10 per second), one flight per map and iteration.
+    #[arg(long, default_value_t = 300)]
+    steps: usize,
+    /// Seed of the starts, the pilot's noise and the training.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Camera width, pixels.
+    #[arg(long, default_value_t = 320)]
+    width: u32,
+    /// Camera height, pixels.
+    #[arg(long, default_value_t = 240)]
+    height: u32,
+    /// The frozen β-VAE encoder (vae; default: the shipped one).
+    #[arg(long)]
+    encoder: Option<PathBuf>,
+    /// The run's folder: run.json, dataset/, weights/, metrics.json, metrics.csv.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue the run in --out where it stopped.
+    #[arg(long)]
+    resume: bool,
+    /// Keep each flight as a recording under OUT/recordings.
+    #[arg(long)]
+    record: bool,
+    /// Print the per-iteration reports as JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `dagger`.
+pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
+    let pilot = PilotProfile::named(&a.pilot)?;
+    if a.steps == 0 {
+        bail!("--steps must be at least 1");
+    }
+    let controller = a.controller;
+    let encoder = a
+        .encoder
+        .clone()
+        .unwrap_or_else(|| assets_dir().join("vae.safetensors"));
+    let encoder_sha256 = match controller {
+        ControllerKind::Vae => Model::<BetaVae>::load(&encoder)?.sha256,
+        _ => None,
+    };
+    let params = CameraParams {
+        width: a.width,
+        height: a.height,
+        ..CameraParams::default()
+    };
+    let config = DaggerConfig {
+        controller,
+        pilot,
+        iterations: a.iterations,
+        mode: a.mode,
+        maps: a.maps.clone(),
+        steps_per_flight: a.steps,
+        seed: a.seed,
+        camera_size: [a.width, a.height],
+        budget: TrainingBudget::default(),
+        encoder_sha256,
+    };
+    let mut camera = Camera::new(params)?;
+    let options = RunOptions {
+        out: &a.out,
+        resume: a.resume,
+        record: a.record,
+        encoder: &encoder,
+    };
+    let style = |t: &str| ProgressStyle::with_template(t).map(|s| s.progress_chars("=> "));
+    let flight_style =
+        style("iteration {prefix} {msg:>8} [{bar:40}] {pos}/{len} steps ({elapsed})")?;
+    let train_style =
+        style("iteration {prefix} training [{bar:40}] {pos}/{len} batches {msg} ({elapsed})")?;
+    let mut bar = ProgressBar::hidden();
+    let reports = run(&config, &options, &mut camera, &mut |p| match p {
+        Progress::Flight {
+            iteration,
+            map,
+            steps,
+            resumed,
+        } => {
+            bar.finish_and_clear();
+            bar = ProgressBar::new(steps as u64).with_style(flight_style.clone());
+            bar.set_prefix(iteration.to_string());
+            bar.set_message(map.to_string());
+            if resumed {
+                bar.suspend(|| eprintln!("iteration {iteration} {map}: already committed"));
+            }
+        }
+        Progress::Step => bar.inc(1),
+        Progress::Training {
+            iteration,
+            samples,
+            resumed,
+        } => {
+            bar.finish_and_clear();
+            bar = ProgressBar::new(0).with_style(train_style.clone());
+            bar.set_prefix(iteration.to_string());
+            let what = if resumed {
+                "already committed"
+            } else {
+                "retraining"
+            };
+            bar.suspend(|| eprintln!("iteration {iteration}: {what} on {samples} samples"));
+        }
+        Progress::Batch(b) => {
+            bar.set_length((b.batches * b.epochs) as u64);
+            bar.set_position(((b.epoch - 1) * b.batches + b.batch) as u64);
+            bar.set_message(format!("epoch {}/{} loss {:.4}", b.epoch, b.epochs, b.loss));
+        }
+        Progress::Iteration(_) => bar.finish_and_clear(),
+    })
+    .with_context(|| format!("DAgger run in {}", a.out.display()))?;
+    bar.finish_and_clear();
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&reports)?);
+    } else {
+        print_table(&config, &reports);
+        println!(
+            "\n{}: metrics.json, metrics.csv, dataset/, weights/iter-0..{}",
+            a.out.display(),
+            a.iterations
+        );
+    }
+    Ok(())
+}
+
+/// The per-iteration summary table.
+fn print_table(config: &DaggerConfig, reports: &[IterationReport]) {
+    println!(
+        "DAgger: {} trained with {} ({:?}), {} maps x {} steps",
+        config.controller.name(),
+        config.pilot.name,
+        config.mode,
+        config.maps.len(),
+        config.steps_per_flight
+    );
+    println!(
+        "{:>4} {:>12} {:>9} {:>7} {:>13} {:>13} {:>8} {:>8} {:>9} {:>8}",
+        "iter",
+        "intervention",
+        "takeovers",
+        "crashes",
+        "max dist (m)",
+        "m/failure",
+        "new",
+        "total",
+        "ms/frame",
+        "wall (s)"
+    );
+    for r in reports {
+        let m = &r.combined;
+        let rate = if r.iteration == 0 {
+            "(pilot)".to_string()
+        } else {
+            format!("{:.1} %", 100.0 * m.intervention_rate)
+        };
+        println!(
+            "{:>4} {:>12} {:>9} {:>7} {:>13.1} {:>13.1} {:>8} {:>8} {:>9} {:>8.1}",
+            r.iteration,
+            rate,
+            m.takeovers,
+            m.crashes,
+            m.distance_before_first_failure_m,
+            m.distance_per_failure_m,
+            r.new_samples,
+            r.total_samples,
+            m.processing_ms.map_or("-".into(), |p| format!("{p:.2}")),
+            r.timings.total_s()
+        );
+    }
+}

@@ -1,0 +1,116 @@
+//! `rivernav experiment paper | merge`: the paper's study, whole or sharded, and merging
+//! shards into one report.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rivernav::camera::{Camera, CameraParams};
+use rivernav::experiment::{Scale, Shard, StudyProgress, merge, run_study};
+use rivernav::policy::assets_dir;
+
+/// Experiment subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ExperimentCommand {
+    /// Reproduce the paper's study (section 4): DAgger, test flights, robustness, teach
+    /// and repeat, map similarity; writes OUT/report (REPORT.md, figures, JSON, CSV).
+    Paper(PaperArgs),
+    /// Merge shard folders (from `--shard i/n` runs) into one study with its report.
+    Merge(MergeArgs),
+}
+
+/// Flags of `experiment paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// `quick` (minutes, CI) or `paper` (the full protocol).
+    #[arg(long, default_value = "quick")]
+    scale: String,
+    /// The study's folder (resumed when it holds the same study).
+    #[arg(long, default_value = "runs/paper")]
+    out: PathBuf,
+    /// Run one slice of the units: `i/n`, or `auto` from Slurm's or Kubernetes'
+    /// array-job variables (see deploy/).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Keep every flight as a recording (then `rivernav hotspots OUT`).
+    #[arg(long)]
+    record: bool,
+}
+
+/// Flags of `experiment merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Shard folders.
+    #[arg(required = true)]
+    shards: Vec<PathBuf>,
+    /// The merged study's folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Runs an experiment subcommand.
+pub fn run(c: &ExperimentCommand) -> anyhow::Result<()> {
+    match c {
+        ExperimentCommand::Paper(a) => paper(a),
+        ExperimentCommand::Merge(a) => {
+            let report = merge(&a.shards, &a.out)?;
+            println!("{}", report.display());
+            Ok(())
+        }
+    }
+}
+
+fn paper(a: &PaperArgs) -> anyhow::Result<()> {
+    let scale = Scale::named(&a.scale)
+        .ok_or_else(|| anyhow::anyhow!("unknown --scale '{}': use quick or paper", a.scale))?;
+    let shard = a
+        .shard
+        .as_deref()
+        .map(|s| Shard::parse(s, &|k| std::env::var(k).ok()))
+        .transpose()?;
+    let mut camera = Camera::new(CameraParams {
+        width: scale.camera_size[0],
+        height: scale.camera_size[1],
+        ..CameraParams::default()
+    })?;
+    let started = Instant::now();
+    let bar = ProgressBar::new_spinner().with_style(ProgressStyle::with_template(
+        "{spinner} unit {msg} ({pos} steps, {elapsed})",
+    )?);
+    bar.enable_steady_tick(std::time::Duration::from_millis(250));
+    let report = run_study(
+        &scale,
+        shard,
+        &a.out,
+        a.record,
+        &assets_dir().join("vae.safetensors"),
+        &mut camera,
+        &mut |p| match p {
+            StudyProgress::Unit {
+                name,
+                index,
+                count,
+                done,
+            } => {
+                let state = if done { " (already committed)" } else { "" };
+                bar.set_message(format!("{index}/{count} {name}{state}"));
+                if done {
+                    bar.suspend(|| eprintln!("{name}: already committed"));
+                }
+            }
+            StudyProgress::Step => bar.inc(1),
+        },
+    )?;
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    match report {
+        Some(r) => println!("{}\nstudy `{}` in {wall:.0} s", r.display(), scale.name),
+        None => println!(
+            "{}: shard {:?} done in {wall:.0} s; merge the shards with `rivernav experiment merge`",
+            a.out.display(),
+            shard
+        ),
+    }
+    Ok(())
+}

@@ -1,0 +1,239 @@
+//! The paper's evaluation (section 4) as one study: independent units (one per pilot, the
+//! teach-and-repeat baseline, map similarity), each committed as `units/NAME/result.json`
+//! when done, so that a killed study resumes without redoing finished units and shards
+//! run on any batch scheduler merge into the same report.
+
+mod plot;
+mod report;
+mod scale;
+mod shard;
+mod units;
+
+pub use plot::{Bars, Histogram, Panel, PlotError, controller_colour, grouped_bars, histograms};
+pub use report::{ReportError, write_report};
+pub use scale::Scale;
+pub use shard::{Shard, ShardError, shard_from_env};
+pub use units::{
+    IterationResult, PilotResult, SimilarityResult, TeachRepeatResult, UnitContext, UnitResult,
+    group_controller, run_unit,
+};
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::camera::Camera;
+use crate::dagger::DaggerError;
+use crate::record::write_atomically;
+
+/// What `study.json` holds: the scale and which slice of the units this folder runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyFile {
+    /// The study's size.
+    pub scale: Scale,
+    /// The slice (none: every unit).
+    pub shard: Option<Shard>,
+}
+
+/// Why a study stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// A unit failed.
+    #[error("unit {unit}: {source}")]
+    Unit {
+        /// The unit.
+        unit: String,
+        /// Why.
+        source: Box<DaggerError>,
+    },
+    /// A file could not be read or written.
+    #[error("{}: {reason}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// Folders that do not fit together.
+    #[error("{0}")]
+    Mismatch(String),
+    /// The report could not be written.
+    #[error(transparent)]
+    Report(#[from] ReportError),
+}
+
+/// Progress of a study.
+#[derive(Debug)]
+pub enum StudyProgress<'a> {
+    /// A unit starts (`done`: it was committed before).
+    Unit {
+        /// Its name.
+        name: &'a str,
+        /// Its position among the units run here, from 1.
+        index: usize,
+        /// Units run here.
+        count: usize,
+        /// Whether it was already committed.
+        done: bool,
+    },
+    /// A control step was flown.
+    Step,
+}
+
+/// The result file of unit `name` under `out`.
+pub fn result_path(out: &Path, name: &str) -> PathBuf {
+    out.join("units").join(name).join("result.json")
+}
+
+fn file_err(path: &Path) -> impl Fn(String) -> StudyError + '_ {
+    move |reason| StudyError::File {
+        path: path.to_path_buf(),
+        reason,
+    }
+}
+
+/// Runs the units of `shard` (all without one) into `out`, resuming committed ones, and,
+/// when every unit is here, writes the report into `out/report`. Wall times go to
+/// `units/NAME/timing.json`, apart from the results.
+pub fn run_study(
+    scale: &Scale,
+    shard: Option<Shard>,
+    out: &Path,
+    record: bool,
+    encoder: &Path,
+    camera: &mut Camera,
+    progress: &mut dyn FnMut(StudyProgress<'_>),
+) -> Result<Option<PathBuf>, StudyError> {
+    let study = StudyFile {
+        scale: scale.clone(),
+        shard,
+    };
+    let study_path = out.join("study.json");
+    if study_path.exists() {
+        let stored: StudyFile = read_json(&study_path)?;
+        if stored != study {
+            return Err(StudyError::Mismatch(format!(
+                "{} holds a study of another scale or shard ({} {:?}); choose another --out",
+                out.display(),
+                stored.scale.name,
+                stored.shard
+            )));
+        }
+    } else {
+        write_json(&study_path, &study)?;
+    }
+    let all = scale.units();
+    let mine: Vec<&String> = all
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, u)| u)
+        .collect();
+    for (i, name) in mine.iter().enumerate() {
+        let path = result_path(out, name);
+        let done = path.exists();
+        progress(StudyProgress::Unit {
+            name,
+            index: i + 1,
+            count: mine.len(),
+            done,
+        });
+        if done {
+            continue;
+        }
+        let dir = path.parent().expect("units/NAME").to_path_buf();
+        let started = Instant::now();
+        let mut on_step = || progress(StudyProgress::Step);
+        let mut cx = UnitContext {
+            scale,
+            dir: &dir,
+            record,
+            encoder,
+            camera,
+            on_step: &mut on_step,
+        };
+        let result = run_unit(name, &mut cx).map_err(|source| StudyError::Unit {
+            unit: name.to_string(),
+            source: Box::new(source),
+        })?;
+        write_json(
+            &dir.join("timing.json"),
+            &serde_json::json!({ "wall_s": started.elapsed().as_secs_f64() }),
+        )?;
+        write_json(&path, &result)?;
+    }
+    if mine.len() == all.len() {
+        let results = read_results(out, &all)?;
+        return Ok(Some(write_report(scale, &results, &out.join("report"))?));
+    }
+    Ok(None)
+}
+
+/// Merges shard folders into `out`: checks they ran the same scale and, together, every
+/// unit; copies the results; writes the report.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<PathBuf, StudyError> {
+    let mut scale: Option<Scale> = None;
+    let mut found: BTreeMap<String, PathBuf> = BTreeMap::new();
+    for dir in shards {
+        let study: StudyFile = read_json(&dir.join("study.json"))?;
+        match &scale {
+            Some(s) if *s != study.scale => {
+                return Err(StudyError::Mismatch(format!(
+                    "{} ran scale '{}', the others '{}'",
+                    dir.display(),
+                    study.scale.name,
+                    s.name
+                )));
+            }
+            _ => scale = Some(study.scale.clone()),
+        }
+        for unit in study.scale.units() {
+            let p = result_path(dir, &unit);
+            if p.exists() {
+                found.entry(unit).or_insert(p);
+            }
+        }
+    }
+    let scale = scale.ok_or_else(|| StudyError::Mismatch("no shard folders given".into()))?;
+    let all = scale.units();
+    let missing: Vec<&String> = all.iter().filter(|u| !found.contains_key(*u)).collect();
+    if !missing.is_empty() {
+        return Err(StudyError::Mismatch(format!(
+            "the shards lack units {missing:?}: run their shards (or resume them) first"
+        )));
+    }
+    write_json(
+        &out.join("study.json"),
+        &StudyFile {
+            scale: scale.clone(),
+            shard: None,
+        },
+    )?;
+    for (unit, from) in &found {
+        let bytes = std::fs::read(from).map_err(|e| file_err(from)(e.to_string()))?;
+        let to = result_path(out, unit);
+        write_atomically(&to, &bytes).map_err(|e| file_err(&to)(e.reason))?;
+    }
+    let results = read_results(out, &all)?;
+    Ok(write_report(&scale, &results, &out.join("report"))?)
+}
+
+fn read_results(out: &Path, units: &[String]) -> Result<BTreeMap<String, UnitResult>, StudyError> {
+    units
+        .iter()
+        .map(|u| Ok((u.clone(), read_json(&result_path(out, u))?)))
+        .collect()
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, StudyError> {
+    let bytes = std::fs::read(path).map_err(|e| file_err(path)(e.to_string()))?;
+    serde_json::from_slice(&bytes).map_err(|e| file_err(path)(format!("corrupt: {e}")))
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<(), StudyError> {
+    let bytes = serde_json::to_vec_pretty(value).expect("results serialise");
+    write_atomically(path, &bytes).map_err(|e| file_err(path)(e.reason))?;
+    Ok(())
+}

@@ -1,0 +1,271 @@
+//! The report's figures, drawn with plotters into a bitmap and written as PNG: grouped
+//! bars with ±1 std error bars (several panels side by side) and histograms.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+/// Figure size, pixels.
+const PANEL_W: u32 = 520;
+const HEIGHT: u32 = 420;
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// A plot that could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: cannot draw the figure: {reason}", path.display())]
+pub struct PlotError {
+    /// The figure file.
+    pub path: std::path::PathBuf,
+    /// Why.
+    pub reason: String,
+}
+
+/// One series of bars: a name for the legend, a colour, and per category a mean and a
+/// standard deviation (none: no bar).
+#[derive(Debug, Clone)]
+pub struct Bars {
+    /// Legend entry.
+    pub name: String,
+    /// Colour.
+    pub colour: RGBColor,
+    /// `(mean, std)` per category.
+    pub values: Vec<Option<(f64, f64)>>,
+}
+
+/// One panel of grouped bars.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Panel title.
+    pub title: String,
+    /// Category labels along x.
+    pub categories: Vec<String>,
+    /// The series, drawn side by side within each category.
+    pub series: Vec<Bars>,
+}
+
+/// A histogram series.
+#[derive(Debug, Clone)]
+pub struct Histogram {
+    /// Legend entry.
+    pub name: String,
+    /// Colour.
+    pub colour: RGBColor,
+    /// The values.
+    pub values: Vec<f64>,
+}
+
+/// The colour of each controller type in every figure.
+pub fn controller_colour(name: &str) -> RGBColor {
+    match name {
+        "ridge" => RGBColor(230, 140, 30),
+        "e2e" => RGBColor(200, 50, 60),
+        "vae" => RGBColor(40, 110, 200),
+        _ => RGBColor(110, 110, 110),
+    }
+}
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+fn err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
+    move |reason| PlotError {
+        path: path.to_path_buf(),
+        reason,
+    }
+}
+
+/// Draws `panels` of grouped bars side by side under one title into `path` (PNG).
+pub fn grouped_bars(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    panels: &[Panel],
+) -> Result<(), PlotError> {
+    register_font();
+    let e = err(path);
+    let width = PANEL_W * panels.len().max(1) as u32;
+    let mut buf = vec![255u8; (width * HEIGHT * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(|x| e(x.to_string()))?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        let y_max = panels
+            .iter()
+            .flat_map(|p| p.series.iter().flat_map(|s| s.values.iter().flatten()))
+            .map(|(m, s)| m + s)
+            .fold(0.0_f64, f64::max)
+            .max(1e-9)
+            * 1.15;
+        for (area, panel) in areas.iter().zip(panels) {
+            let n = panel.categories.len().max(1);
+            let k = panel.series.len().max(1);
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d(0.0..n as f64, 0.0..y_max)
+                .map_err(|x| e(x.to_string()))?;
+            let cats = panel.categories.clone();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(n * 2 + 1)
+                .x_label_formatter(&|x| {
+                    let i = x.floor() as usize;
+                    if (x - i as f64 - 0.5).abs() < 1e-6 {
+                        cats.get(i).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
+                })
+                .y_desc(y_label)
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|x| e(x.to_string()))?;
+            let slot = 0.8 / k as f64;
+            for (j, s) in panel.series.iter().enumerate() {
+                let colour = s.colour;
+                let bars = s.values.iter().enumerate().filter_map(|(i, v)| {
+                    let (m, _) = (*v)?;
+                    let x0 = i as f64 + 0.1 + slot * j as f64;
+                    Some(Rectangle::new(
+                        [(x0, 0.0), (x0 + slot * 0.9, m)],
+                        colour.filled(),
+                    ))
+                });
+                chart
+                    .draw_series(bars)
+                    .map_err(|x| e(x.to_string()))?
+                    .label(s.name.clone())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled())
+                    });
+                let whiskers = s.values.iter().enumerate().filter_map(|(i, v)| {
+                    let (m, sd) = (*v)?;
+                    let x = i as f64 + 0.1 + slot * (j as f64 + 0.45);
+                    Some(PathElement::new(
+                        vec![(x, (m - sd).max(0.0)), (x, m + sd)],
+                        BLACK.stroke_width(2),
+                    ))
+                });
+                chart.draw_series(whiskers).map_err(|x| e(x.to_string()))?;
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|x| e(x.to_string()))?;
+        }
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    write_png(path, &buf, width, HEIGHT)
+}
+
+/// Draws one histogram panel per entry of `panels` (title, series) into `path` (PNG),
+/// over `range` in `bins` bins, as lines of the share of values per bin.
+pub fn histograms(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    range: (f64, f64),
+    bins: usize,
+    panels: &[(String, Vec<Histogram>)],
+) -> Result<(), PlotError> {
+    register_font();
+    let e = err(path);
+    let width = PANEL_W * panels.len().max(1) as u32;
+    let mut buf = vec![255u8; (width * HEIGHT * 3) as usize];
+    let width_bin = (range.1 - range.0) / bins as f64;
+    let shares = |v: &[f64]| -> Vec<(f64, f64)> {
+        let mut counts = vec![0usize; bins];
+        for &x in v {
+            let i = ((x - range.0) / width_bin)
+                .floor()
+                .clamp(0.0, bins as f64 - 1.0) as usize;
+            counts[i] += 1;
+        }
+        let n = v.len().max(1) as f64;
+        counts
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (range.0 + (i as f64 + 0.5) * width_bin, c as f64 / n))
+            .collect()
+    };
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(|x| e(x.to_string()))?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        let y_max = panels
+            .iter()
+            .flat_map(|(_, s)| s.iter().flat_map(|h| shares(&h.values)))
+            .map(|(_, y)| y)
+            .fold(0.0_f64, f64::max)
+            .max(1e-9)
+            * 1.15;
+        for (area, (panel_title, series)) in areas.iter().zip(panels) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(panel_title, ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d(range.0..range.1, 0.0..y_max)
+                .map_err(|x| e(x.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc("share of steps")
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|x| e(x.to_string()))?;
+            for h in series {
+                let colour = h.colour;
+                chart
+                    .draw_series(LineSeries::new(shares(&h.values), colour.stroke_width(2)))
+                    .map_err(|x| e(x.to_string()))?
+                    .label(format!("{} (n = {})", h.name, h.values.len()))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 14, y)], colour.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(|x| e(x.to_string()))?;
+        }
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    write_png(path, &buf, width, HEIGHT)
+}
+
+fn write_png(path: &Path, rgb: &[u8], w: u32, h: u32) -> Result<(), PlotError> {
+    let mut png = Vec::new();
+    image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut png),
+        rgb,
+        w,
+        h,
+        image::ExtendedColorType::Rgb8,
+    )
+    .map_err(|x| err(path)(x.to_string()))?;
+    crate::record::write_atomically(path, &png).map_err(|x| err(path)(x.reason))?;
+    Ok(())
+}

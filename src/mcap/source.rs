@@ -1,0 +1,315 @@
+//! An MCAP file to replay: its channels, its image topics, and the messages of one topic.
+//! Read with the `mcap` crate (the version rerun's importer uses, zstd and lz4 chunks).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::McapError;
+
+/// How a channel's images are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageKind {
+    /// `foxglove.CompressedImage` in protobuf.
+    FoxgloveCompressed,
+    /// `foxglove.RawImage` in protobuf.
+    FoxgloveRaw,
+    /// ROS 2 `sensor_msgs/msg/CompressedImage` in CDR.
+    Ros2Compressed,
+    /// ROS 2 `sensor_msgs/msg/Image` in CDR.
+    Ros2Raw,
+}
+
+impl ImageKind {
+    /// The image messages rivernav reads, for error messages.
+    pub const SUPPORTED: &'static str = "foxglove.CompressedImage or foxglove.RawImage in protobuf, \
+        sensor_msgs/msg/CompressedImage or sensor_msgs/msg/Image in CDR";
+
+    /// The message's schema name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FoxgloveCompressed => "foxglove.CompressedImage",
+            Self::FoxgloveRaw => "foxglove.RawImage",
+            Self::Ros2Compressed => "sensor_msgs/msg/CompressedImage",
+            Self::Ros2Raw => "sensor_msgs/msg/Image",
+        }
+    }
+
+    /// The kind of a channel with schema `schema` and message encoding `encoding`, if images.
+    pub fn of(schema: &str, encoding: &str) -> Option<Self> {
+        match (schema, encoding) {
+            ("foxglove.CompressedImage", "protobuf") => Some(Self::FoxgloveCompressed),
+            ("foxglove.RawImage", "protobuf") => Some(Self::FoxgloveRaw),
+            ("sensor_msgs/msg/CompressedImage" | "sensor_msgs/CompressedImage", "cdr") => {
+                Some(Self::Ros2Compressed)
+            }
+            ("sensor_msgs/msg/Image" | "sensor_msgs/Image", "cdr") => Some(Self::Ros2Raw),
+            _ => None,
+        }
+    }
+}
+
+/// One channel of the file.
+#[derive(Debug, Clone)]
+struct ChannelInfo {
+    id: u16,
+    topic: String,
+    schema: String,
+    encoding: String,
+    messages: Option<u64>,
+}
+
+impl ChannelInfo {
+    fn describe(&self) -> String {
+        let schema = if self.schema.is_empty() {
+            "no schema"
+        } else {
+            &self.schema
+        };
+        format!("{} ({schema}, {})", self.topic, self.encoding)
+    }
+}
+
+/// A topic of images in a format rivernav reads.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ImageTopic {
+    /// The topic.
+    pub topic: String,
+    /// How its images are encoded.
+    pub kind: ImageKind,
+    /// Its message count, when the file's summary says.
+    pub messages: Option<u64>,
+    channel_ids: Vec<u16>,
+}
+
+/// An MCAP file read into memory, with its channels.
+pub struct McapSource {
+    path: PathBuf,
+    bytes: Vec<u8>,
+    channels: Vec<ChannelInfo>,
+    /// Set when the file has no readable summary (it was cut short, or its end is damaged):
+    /// its channels were then found by reading it through, up to the damage.
+    pub truncated: Option<String>,
+}
+
+impl McapSource {
+    /// Reads `path` and its channels (from the summary, or by reading it through when it has
+    /// none).
+    pub fn open(path: &Path) -> Result<Self, McapError> {
+        let bytes = std::fs::read(path).map_err(|e| McapError::Open {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let corrupt = |reason: String| McapError::Corrupt {
+            path: path.to_path_buf(),
+            reason,
+        };
+        if !bytes.starts_with(::mcap::MAGIC) {
+            return Err(corrupt(
+                "it does not begin with the MCAP magic bytes".into(),
+            ));
+        }
+        let mut source = Self {
+            path: path.to_path_buf(),
+            bytes,
+            channels: Vec::new(),
+            truncated: None,
+        };
+        match ::mcap::Summary::read(&source.bytes) {
+            Ok(Some(summary)) => source.channels_from_summary(&summary),
+            Ok(None) => source.scan_channels("it has no summary (it may have been cut short)")?,
+            Err(e) => source.scan_channels(&format!(
+                "its summary is unreadable ({e}); it may have been cut short"
+            ))?,
+        }
+        Ok(source)
+    }
+
+    fn channels_from_summary(&mut self, summary: &::mcap::Summary) {
+        let counts = summary.stats.as_ref().map(|s| &s.channel_message_counts);
+        let mut channels: Vec<ChannelInfo> = summary
+            .channels
+            .values()
+            .map(|c| ChannelInfo {
+                id: c.id,
+                topic: c.topic.clone(),
+                schema: c
+                    .schema
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default(),
+                encoding: c.message_encoding.clone(),
+                messages: counts.map(|m| m.get(&c.id).copied().unwrap_or(0)),
+            })
+            .collect();
+        channels.sort_by_key(|c| c.id);
+        self.channels = channels;
+    }
+
+    /// Finds the channels by reading every message up to the first damage.
+    fn scan_channels(&mut self, why: &str) -> Result<(), McapError> {
+        let mut found: BTreeMap<u16, ChannelInfo> = BTreeMap::new();
+        let mut stopped = None;
+        for msg in self.stream()? {
+            match msg {
+                Ok(m) => {
+                    let c = &m.channel;
+                    let info = found.entry(c.id).or_insert_with(|| ChannelInfo {
+                        id: c.id,
+                        topic: c.topic.clone(),
+                        schema: c
+                            .schema
+                            .as_ref()
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default(),
+                        encoding: c.message_encoding.clone(),
+                        messages: Some(0),
+                    });
+                    info.messages = info.messages.map(|n| n + 1);
+                }
+                Err(e) => {
+                    stopped = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        if found.is_empty() {
+            return Err(McapError::Corrupt {
+                path: self.path.clone(),
+                reason: format!(
+                    "{why}, and no message could be read{}",
+                    stopped.map(|e| format!(": {e}")).unwrap_or_default()
+                ),
+            });
+        }
+        self.channels = found.into_values().collect();
+        self.truncated = Some(match stopped {
+            Some(e) => format!("{why}; reading stopped at: {e}"),
+            None => why.to_string(),
+        });
+        Ok(())
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The topics of images in a format rivernav reads, by topic name.
+    pub fn image_topics(&self) -> Vec<ImageTopic> {
+        let mut topics: Vec<ImageTopic> = Vec::new();
+        for c in &self.channels {
+            let Some(kind) = ImageKind::of(&c.schema, &c.encoding) else {
+                continue;
+            };
+            match topics
+                .iter_mut()
+                .find(|t| t.topic == c.topic && t.kind == kind)
+            {
+                Some(t) => {
+                    t.channel_ids.push(c.id);
+                    t.messages = t.messages.zip(c.messages).map(|(a, b)| a + b);
+                }
+                None => topics.push(ImageTopic {
+                    topic: c.topic.clone(),
+                    kind,
+                    messages: c.messages,
+                    channel_ids: vec![c.id],
+                }),
+            }
+        }
+        topics.sort_by(|a, b| a.topic.cmp(&b.topic));
+        topics
+    }
+
+    /// The image topic to replay: `topic` if given, else the only one there is.
+    pub fn choose(&self, topic: Option<&str>) -> Result<ImageTopic, McapError> {
+        let images = self.image_topics();
+        let listed = || {
+            if images.is_empty() {
+                "none".to_string()
+            } else {
+                images
+                    .iter()
+                    .map(|t| match t.messages {
+                        Some(n) => format!("{} ({n} messages)", t.topic),
+                        None => t.topic.clone(),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        };
+        let path = self.path.clone();
+        match topic {
+            Some(name) => {
+                if let Some(t) = images.iter().find(|t| t.topic == name) {
+                    return Ok(t.clone());
+                }
+                match self.channels.iter().find(|c| c.topic == name) {
+                    Some(c) => Err(McapError::NotAnImageTopic {
+                        path,
+                        topic: name.to_string(),
+                        what: format!("{}, {}", c.schema, c.encoding),
+                        topics: listed(),
+                    }),
+                    None => Err(McapError::UnknownTopic {
+                        path,
+                        topic: name.to_string(),
+                        topics: listed(),
+                    }),
+                }
+            }
+            None => match images.as_slice() {
+                [only] => Ok(only.clone()),
+                [] => Err(McapError::NoImageTopic {
+                    path,
+                    channels: self.describe_channels(),
+                }),
+                _ => Err(McapError::SeveralImageTopics {
+                    path,
+                    topics: listed(),
+                }),
+            },
+        }
+    }
+
+    fn describe_channels(&self) -> String {
+        if self.channels.is_empty() {
+            return "none".into();
+        }
+        self.channels
+            .iter()
+            .map(ChannelInfo::describe)
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The messages of `topic` in file order, `Err` (once, last) where reading fails.
+    pub(super) fn messages<'a>(
+        &'a self,
+        topic: &'a ImageTopic,
+    ) -> Result<impl Iterator<Item = Result<::mcap::Message<'static>, String>> + 'a, McapError>
+    {
+        let mut stream = self.stream()?;
+        let mut failed = false;
+        Ok(std::iter::from_fn(move || {
+            while !failed {
+                match stream.next()? {
+                    Ok(m) if topic.channel_ids.contains(&m.channel.id) => return Some(Ok(m)),
+                    Ok(_) => {}
+                    Err(e) => {
+                        failed = true;
+                        return Some(Err(e.to_string()));
+                    }
+                }
+            }
+            None
+        }))
+    }
+
+    fn stream(&self) -> Result<::mcap::MessageStream<'_>, McapError> {
+        ::mcap::MessageStream::new(&self.bytes).map_err(|e| McapError::Corrupt {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        })
+    }
+}
