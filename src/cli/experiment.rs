@@ -23,7 +23,8 @@ pub enum ExperimentCommand {
 /// Flags of `experiment paper`.
 #[derive(Debug, Args)]
 pub struct PaperArgs {
-    /// `quick` (minutes, CI) or `paper` (the full protocol).
+    /// `quick` (minutes, CI), `paper` (the full protocol) or `smoke` (seconds, plumbing
+    /// checks only).
     #[arg(long, default_value = "quick")]
     scale: String,
     /// The study's folder (resumed when it holds the same study).
@@ -62,8 +63,9 @@ pub fn run(c: &ExperimentCommand) -> anyhow::Result<()> {
 }
 
 fn paper(a: &PaperArgs) -> anyhow::Result<()> {
-    let scale = Scale::named(&a.scale)
-        .ok_or_else(|| anyhow::anyhow!("unknown --scale '{}': use quick or paper", a.scale))?;
+    let scale = Scale::named(&a.scale).ok_or_else(|| {
+        anyhow::anyhow!("unknown --scale '{}': use quick, paper or smoke", a.scale)
+    })?;
     let shard = a
         .shard
         .as_deref()

@@ -35,12 +35,32 @@ pub struct Scale {
 }
 
 impl Scale {
-    /// `quick` or `paper`.
+    /// `smoke`, `quick` or `paper`.
     pub fn named(name: &str) -> Option<Self> {
         match name {
+            "smoke" => Some(Self::smoke()),
             "quick" => Some(Self::quick()),
             "paper" => Some(Self::paper()),
             _ => None,
+        }
+    }
+
+    /// Seconds: one pilot per group, two maps, one iteration, tiny flights. For checking
+    /// the plumbing (shards, merge, resume), not for numbers.
+    pub fn smoke() -> Self {
+        Self {
+            name: "smoke".into(),
+            pilots_per_group: 1,
+            maps: vec!["map1".into(), "map5".into()],
+            iterations: 1,
+            steps_per_flight: 30,
+            camera_size: [128, 96],
+            test_map: "novel1".into(),
+            trials: 1,
+            trial_steps: 40,
+            random_starts: 1,
+            eval_steps: 30,
+            heights_m: vec![5.0, 9.0],
         }
     }
 

@@ -1,0 +1,241 @@
+//! The paper's study: the quick scale writes a complete report, and shards merged equal
+//! the unsharded study.
+
+use std::path::Path;
+use std::process::Command;
+
+fn rivernav(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A results file with its wall-clock fields removed.
+fn without_timings(path: &Path) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.retain(|k, _| k != "processing_ms" && k != "table4");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    strip(&mut v);
+    v
+}
+
+#[test]
+fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    let out = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "quick",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = whole.join("report");
+    for f in [
+        "REPORT.md",
+        "results.json",
+        "fig11_intervention_rate.png",
+        "fig12_max_distance.png",
+        "fig13_distance_per_failure.png",
+        "fig14_processing_time.png",
+        "fig16_light.png",
+        "fig17_height.png",
+        "fig18_teach_repeat.png",
+        "fig19_commands.png",
+        "fig11_intervention_rate.csv",
+        "table3_welch.csv",
+        "fig12_max_distance.csv",
+        "fig13_distance_per_failure.csv",
+        "table4_processing_time.csv",
+        "fig16_light.csv",
+        "fig17_height.csv",
+        "fig18_teach_repeat.csv",
+        "map_similarity.csv",
+    ] {
+        let p = report.join(f);
+        assert!(
+            std::fs::metadata(&p).is_ok_and(|m| m.len() > 0),
+            "missing {f}"
+        );
+        if f.ends_with(".png") {
+            let img = image::open(&p).unwrap();
+            assert!(img.width() >= 500 && img.height() >= 400, "{f}");
+        }
+    }
+    let md = std::fs::read_to_string(report.join("REPORT.md")).unwrap();
+    for claim in [
+        "H1",
+        "Table 3",
+        "H2",
+        "almost reach the end",
+        "Table 4",
+        "lighting",
+        "9m",
+        "teach and repeat",
+        "Map similarity",
+    ] {
+        assert!(md.contains(claim), "REPORT.md does not address {claim}");
+    }
+    assert!(
+        md.matches("**agrees**").count()
+            + md.matches("**does not agree**").count()
+            + md.matches("**not measurable here**").count()
+            >= 10
+    );
+
+    // A finished study resumes without redoing anything.
+    let again = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "quick",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(again.status.success());
+    assert!(
+        String::from_utf8_lossy(&again.stderr)
+            .matches("already committed")
+            .count()
+            >= 8
+    );
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = dir.path().join("whole");
+    let out = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "smoke",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = whole.join("report");
+    let shard = |i: &str| dir.path().join(format!("shard-{i}"));
+    for i in ["0", "1"] {
+        let out = rivernav(&[
+            "experiment",
+            "paper",
+            "--scale",
+            "smoke",
+            "--shard",
+            &format!("{i}/2"),
+            "--out",
+            shard(i).to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            !shard(i).join("report").exists(),
+            "a shard alone has no report"
+        );
+    }
+    let merged = dir.path().join("merged");
+    let only_one = rivernav(&[
+        "experiment",
+        "merge",
+        shard("0").to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(!only_one.status.success());
+    assert!(String::from_utf8_lossy(&only_one.stderr).contains("lack units"));
+    let out = rivernav(&[
+        "experiment",
+        "merge",
+        shard("0").to_str().unwrap(),
+        shard("1").to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        without_timings(&merged.join("report/results.json")),
+        without_timings(&report.join("results.json"))
+    );
+
+    // A finished study resumes without redoing anything.
+    let again = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "smoke",
+        "--out",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(again.status.success());
+    assert!(
+        String::from_utf8_lossy(&again.stderr)
+            .matches("already committed")
+            .count()
+            >= 5
+    );
+}
+
+#[test]
+fn bad_shards_and_scales_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x");
+    let o = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "huge",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown --scale 'huge'"));
+    let o = rivernav(&[
+        "experiment",
+        "paper",
+        "--shard",
+        "5/2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not i/n"));
+    let o = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "experiment",
+            "paper",
+            "--shard",
+            "auto",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX")
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("found no scheduler"));
+}
