@@ -47,7 +47,6 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
     );
     let report = whole.join("report");
     for f in [
-        "REPORT.md",
         "results.json",
         "fig11_intervention_rate.png",
         "fig12_max_distance.png",
@@ -77,7 +76,7 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
             assert!(img.width() >= 500 && img.height() >= 400, "{f}");
         }
     }
-    let md = std::fs::read_to_string(report.join("REPORT.md")).unwrap();
+    let md = std::fs::read_to_string(whole.join("REPORT.md")).unwrap();
     for claim in [
         "H1",
         "Table 3",

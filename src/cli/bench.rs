@@ -18,10 +18,24 @@ pub enum BenchCommand {
     Sim(SimArgs),
     /// Camera frames per second at 320×240, including readback, and the adapter.
     Camera(CameraArgs),
+    /// Processing time per frame of each shipped controller (resizing and, for ridge, the
+    /// features included), on one thread and on all, mean ± std.
+    Controllers(ControllersArgs),
     /// Wall time of one DAgger iteration per controller (demonstrations, then one agent
     /// iteration on the maps), split into rendering, features, inference, simulation,
     /// retraining and I/O.
     Dagger(DaggerBenchArgs),
+}
+
+/// Flags of `bench controllers`.
+#[derive(Debug, Args)]
+pub struct ControllersArgs {
+    /// Commands to time per controller and thread setting (after a warm-up).
+    #[arg(long, default_value_t = 200)]
+    iterations: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Flags of `bench dagger`.
@@ -71,8 +85,56 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Sim(a) => sim(a),
         BenchCommand::Camera(a) => camera(a),
+        BenchCommand::Controllers(a) => controllers(a),
         BenchCommand::Dagger(a) => dagger(a),
     }
+}
+
+/// Times the shipped controllers on synthetic 320×240 frames.
+fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
+    use rivernav::policy::{
+        E2eController, RidgeController, RidgeFile, VaeController, bench_controller,
+        synthetic_frames,
+    };
+    let assets = rivernav::policy::assets_dir();
+    let frames = synthetic_frames();
+    let mut rows = Vec::new();
+    for (threads, label) in [(1, "one"), (0, "all")] {
+        let mut ridge =
+            RidgeController::new(RidgeFile::load(assets.join("ridge.safetensors"))?.model);
+        ridge.set_threads(threads);
+        let mut e2e = E2eController::load(assets.join("e2e.safetensors"))?;
+        e2e.set_threads(threads);
+        let mut vae = VaeController::load(
+            assets.join("vae.safetensors"),
+            assets.join("vae_head.safetensors"),
+        )?;
+        vae.set_threads(threads);
+        let all: [(&str, &mut dyn rivernav::policy::Controller); 3] =
+            [("ridge", &mut ridge), ("e2e", &mut e2e), ("vae", &mut vae)];
+        for (name, c) in all {
+            let s = bench_controller(c, &frames, a.iterations);
+            rows.push(json!({"controller": name, "threads": label, "mean_ms": s.mean_ms, "std_ms": s.std_ms, "frames": a.iterations}));
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!(
+            "{:>6} {:>8} {:>10} {:>8}",
+            "ctrl", "threads", "mean ms", "std ms"
+        );
+        for r in &rows {
+            println!(
+                "{:>6} {:>8} {:>10.3} {:>8.3}",
+                r["controller"].as_str().unwrap_or(""),
+                r["threads"].as_str().unwrap_or(""),
+                r["mean_ms"].as_f64().unwrap_or(f64::NAN),
+                r["std_ms"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Times iteration 0 and iteration 1 of a DAgger run per controller in a scratch folder.

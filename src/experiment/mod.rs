@@ -95,7 +95,7 @@ fn file_err(path: &Path) -> impl Fn(String) -> StudyError + '_ {
 }
 
 /// Runs the units of `shard` (all without one) into `out`, resuming committed ones, and,
-/// when every unit is here, writes the report into `out/report`. Wall times go to
+/// when every unit is here, writes the report (`out/REPORT.md`, the rest in `out/report/`). Wall times go to
 /// `units/NAME/timing.json`, apart from the results.
 pub fn run_study(
     scale: &Scale,
@@ -166,7 +166,7 @@ pub fn run_study(
     }
     if mine.len() == all.len() {
         let results = read_results(out, &all)?;
-        return Ok(Some(write_report(scale, &results, &out.join("report"))?));
+        return Ok(Some(write_report(scale, &results, out)?));
     }
     Ok(None)
 }
@@ -217,7 +217,7 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<PathBuf, StudyError> {
         write_atomically(&to, &bytes).map_err(|e| file_err(&to)(e.reason))?;
     }
     let results = read_results(out, &all)?;
-    Ok(write_report(&scale, &results, &out.join("report"))?)
+    Ok(write_report(&scale, &results, out)?)
 }
 
 fn read_results(out: &Path, units: &[String]) -> Result<BTreeMap<String, UnitResult>, StudyError> {

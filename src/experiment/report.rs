@@ -84,12 +84,14 @@ fn label(p: &PilotResult) -> String {
     format!("{} p{}", p.controller.name(), p.pilot)
 }
 
-/// Writes the report for `results` into `dir`; returns the path of `REPORT.md`.
+/// Writes the report for `results`: `out/REPORT.md`, and the figures, JSON and CSV files
+/// in `out/report/`; returns the path of `REPORT.md`.
 pub fn write_report(
     scale: &Scale,
     results: &BTreeMap<String, UnitResult>,
-    dir: &Path,
+    out: &Path,
 ) -> Result<PathBuf, ReportError> {
+    let dir = &out.join("report");
     let pilots: Vec<&PilotResult> = results
         .values()
         .filter_map(|r| match r {
@@ -124,7 +126,7 @@ pub fn write_report(
     write_csvs(dir, &n)?;
     draw(dir, &n, &pilots)?;
     let md = markdown(&n);
-    write(dir, "REPORT.md", md.as_bytes())
+    write(out, "REPORT.md", md.as_bytes())
 }
 
 fn by_group<'a>(pilots: &[&'a PilotResult], c: ControllerKind) -> Vec<&'a PilotResult> {
@@ -590,7 +592,7 @@ fn markdown(n: &Numbers) -> String {
     let scale = &n.scale;
     let _ = writeln!(
         s,
-        "# rivernav reproduction report (scale `{}`)\n\n{} pilots ({} per group: ridge, e2e, vae), maps {}, {} DAgger iterations of {} steps per map, camera {}×{}; test map {} ({:.0} m).\nFigures: `fig*.png`; every number: `results.json` and the CSV files beside this report.\n",
+        "# rivernav reproduction report (scale `{}`)\n\n{} pilots ({} per group: ridge, e2e, vae), maps {}, {} DAgger iterations of {} steps per map, camera {}×{}; test map {} ({:.0} m).\nFigures: `report/fig*.png`; every number: `report/results.json` and the CSV files beside it.\n",
         scale.name,
         3 * scale.pilots_per_group,
         scale.pilots_per_group,
@@ -921,7 +923,7 @@ fn markdown(n: &Numbers) -> String {
     );
     let _ = writeln!(
         s,
-        "## Fig. 19\n\n`fig19_commands.png`: histograms of the pilots' commands and the models' predictions on the random-start test flights, per group.\n\n## Why results can differ from the paper\n\n- The pilots are simulated (a planner with privileged map knowledge, a reaction delay, noise and a takeover rule), not 15 people; their takeovers are more regular than a person's.\n- The renderer is rivernav's own, not AirSim's Unreal scenes; the shipped β-VAE encoder was trained on few frames, so the VAE group's advantage depends on it.\n- Smaller scales use fewer pilots and shorter flights than the paper; with 2 values per group a t-test has little power.\n- Nothing here was tuned to match the paper: where a claim does not hold, the table above shows what was measured."
+        "## Fig. 19\n\n`report/fig19_commands.png`: histograms of the pilots' commands and the models' predictions on the random-start test flights, per group.\n\n## Why results can differ from the paper\n\n- The pilots are simulated (a planner with privileged map knowledge, a reaction delay, noise and a takeover rule), not 15 people; their takeovers are more regular than a person's.\n- The renderer is rivernav's own, not AirSim's Unreal scenes; the shipped β-VAE encoder was trained on few frames, so the VAE group's advantage depends on it.\n- Smaller scales use fewer pilots and shorter flights than the paper; with 2 values per group a t-test has little power.\n- Nothing here was tuned to match the paper: where a claim does not hold, the table above shows what was measured."
     );
     s
 }

@@ -69,6 +69,9 @@ impl ChannelInfo {
     }
 }
 
+/// The camera's topic in rivernav's exports, replayed when no topic is named.
+pub const CAMERA_TOPIC: &str = "/camera";
+
 /// A topic of images in a format rivernav reads.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ImageTopic {
@@ -221,7 +224,8 @@ impl McapSource {
         topics
     }
 
-    /// The image topic to replay: `topic` if given, else the only one there is.
+    /// The image topic to replay: `topic` if given, else the only one there is, else
+    /// `/camera` (the camera's topic in rivernav's own exports) when it is one of them.
     pub fn choose(&self, topic: Option<&str>) -> Result<ImageTopic, McapError> {
         let images = self.image_topics();
         let listed = || {
@@ -260,6 +264,11 @@ impl McapSource {
             }
             None => match images.as_slice() {
                 [only] => Ok(only.clone()),
+                several if several.iter().any(|t| t.topic == CAMERA_TOPIC) => Ok(several
+                    .iter()
+                    .find(|t| t.topic == CAMERA_TOPIC)
+                    .expect("checked")
+                    .clone()),
                 [] => Err(McapError::NoImageTopic {
                     path,
                     channels: self.describe_channels(),
