@@ -11,6 +11,37 @@ fn rivernav(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// `experiment paper --scale SCALE --out OUT` and `extra` flags; fails the test unless it
+/// succeeds.
+fn study(scale: &str, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "experiment",
+        "paper",
+        "--scale",
+        scale,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = rivernav(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Running a finished study again redoes none of its `units`.
+fn assert_resumes(scale: &str, out: &Path, units: usize) {
+    let o = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        scale,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(said.matches("already committed").count(), units, "{said}");
+}
+
 /// A results file with its wall-clock fields removed.
 fn without_timings(path: &Path) -> serde_json::Value {
     fn strip(v: &mut serde_json::Value) {
@@ -32,19 +63,7 @@ fn without_timings(path: &Path) -> serde_json::Value {
 fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
-    let out = rivernav(&[
-        "experiment",
-        "paper",
-        "--scale",
-        "quick",
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    study("quick", &whole, &[]);
     let report = whole.join("report");
     for f in [
         "results.json",
@@ -98,58 +117,18 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
     );
 
     // A finished study resumes without redoing anything.
-    let again = rivernav(&[
-        "experiment",
-        "paper",
-        "--scale",
-        "quick",
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
-    assert!(again.status.success());
-    assert!(
-        String::from_utf8_lossy(&again.stderr)
-            .matches("already committed")
-            .count()
-            >= 8
-    );
+    assert_resumes("quick", &whole, 8);
 }
 
 #[test]
 fn shards_merged_equal_the_unsharded_study() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
-    let out = rivernav(&[
-        "experiment",
-        "paper",
-        "--scale",
-        "smoke",
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    study("smoke", &whole, &[]);
     let report = whole.join("report");
     let shard = |i: &str| dir.path().join(format!("shard-{i}"));
     for i in ["0", "1"] {
-        let out = rivernav(&[
-            "experiment",
-            "paper",
-            "--scale",
-            "smoke",
-            "--shard",
-            &format!("{i}/2"),
-            "--out",
-            shard(i).to_str().unwrap(),
-        ]);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        study("smoke", &shard(i), &["--shard", &format!("{i}/2")]);
         assert!(
             !shard(i).join("report").exists(),
             "a shard alone has no report"
@@ -183,22 +162,7 @@ fn shards_merged_equal_the_unsharded_study() {
         without_timings(&report.join("results.json"))
     );
 
-    // A finished study resumes without redoing anything.
-    let again = rivernav(&[
-        "experiment",
-        "paper",
-        "--scale",
-        "smoke",
-        "--out",
-        whole.to_str().unwrap(),
-    ]);
-    assert!(again.status.success());
-    assert!(
-        String::from_utf8_lossy(&again.stderr)
-            .matches("already committed")
-            .count()
-            >= 5
-    );
+    assert_resumes("smoke", &whole, 5);
 }
 
 #[test]

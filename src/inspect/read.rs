@@ -159,7 +159,13 @@ impl Recording {
 
     /// The outcome of flight `id`, as its recording stored it.
     pub fn summary(&self, id: &str) -> Option<Summary> {
-        let entity = schema::flight_entity(id, schema::SUMMARY);
+        self.text_documents(&schema::flight_entity(id, schema::SUMMARY))
+            .iter()
+            .find_map(|t| serde_json::from_str(t).ok())
+    }
+
+    /// The texts of the `TextDocument`s logged at `entity`.
+    fn text_documents(&self, entity: &str) -> Vec<String> {
         let text = rerun::TextDocument::descriptor_text().component;
         self.chunks
             .iter()
@@ -167,9 +173,10 @@ impl Recording {
             .flat_map(|c| {
                 c.iter_component::<rerun::components::Text>(text)
                     .flat_map(|batch| batch.to_vec())
+                    .map(|t| t.as_str().to_string())
                     .collect::<Vec<_>>()
             })
-            .find_map(|t| serde_json::from_str(t.as_str()).ok())
+            .collect()
     }
 }
 
@@ -248,19 +255,11 @@ impl Recording {
 
     /// What flight `id` was (map, configuration, controller), as its recording stored it.
     pub fn flight_meta(&self, id: &str) -> Option<crate::episode::FlightMeta> {
-        let entity = schema::flight_entity(id, schema::META);
-        let text = rerun::TextDocument::descriptor_text().component;
-        self.chunks
+        self.text_documents(&schema::flight_entity(id, schema::META))
             .iter()
-            .filter(|c| c.entity_path().to_string().trim_start_matches('/') == entity)
-            .flat_map(|c| {
-                c.iter_component::<rerun::components::Text>(text)
-                    .flat_map(|batch| batch.to_vec())
-                    .collect::<Vec<_>>()
-            })
             .find_map(|t| {
                 // The metadata is markdown around one fenced JSON block.
-                let body = t.as_str().split_once("```json")?.1.rsplit_once("```")?.0;
+                let body = t.split_once("```json")?.1.rsplit_once("```")?.0;
                 serde_json::from_str(body).ok()
             })
     }
