@@ -89,7 +89,11 @@ pub fn grouped_bars(
 ) -> Result<(), PlotError> {
     register_font();
     let e = err(path);
-    let width = PANEL_W * panels.len().max(1) as u32;
+    // Wide enough for the title and about 70 px per category.
+    let categories: usize = panels.iter().map(|p| p.categories.len()).sum();
+    let width = (PANEL_W * panels.len().max(1) as u32)
+        .max(70 * categories as u32 + 120)
+        .max(11 * title.len() as u32 + 40);
     let mut buf = vec![255u8; (width * HEIGHT * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (width, HEIGHT)).into_drawing_area();
@@ -107,7 +111,21 @@ pub fn grouped_bars(
             * 1.15;
         for (area, panel) in areas.iter().zip(panels) {
             let n = panel.categories.len().max(1);
-            let k = panel.series.len().max(1);
+            // Within a category, the bars of the series that have a value share its width.
+            let present = |i: usize| {
+                panel
+                    .series
+                    .iter()
+                    .filter(|s| s.values.get(i).is_some_and(Option::is_some))
+                    .count()
+                    .max(1)
+            };
+            let rank = |i: usize, j: usize| {
+                panel.series[..j]
+                    .iter()
+                    .filter(|s| s.values.get(i).is_some_and(Option::is_some))
+                    .count()
+            };
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.title, ("sans-serif", 16))
                 .margin(8)
@@ -132,12 +150,12 @@ pub fn grouped_bars(
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|x| e(x.to_string()))?;
-            let slot = 0.8 / k as f64;
             for (j, s) in panel.series.iter().enumerate() {
                 let colour = s.colour;
                 let bars = s.values.iter().enumerate().filter_map(|(i, v)| {
                     let (m, _) = (*v)?;
-                    let x0 = i as f64 + 0.1 + slot * j as f64;
+                    let slot = 0.8 / present(i) as f64;
+                    let x0 = i as f64 + 0.1 + slot * rank(i, j) as f64;
                     Some(Rectangle::new(
                         [(x0, 0.0), (x0 + slot * 0.9, m)],
                         colour.filled(),
@@ -152,7 +170,8 @@ pub fn grouped_bars(
                     });
                 let whiskers = s.values.iter().enumerate().filter_map(|(i, v)| {
                     let (m, sd) = (*v)?;
-                    let x = i as f64 + 0.1 + slot * (j as f64 + 0.45);
+                    let slot = 0.8 / present(i) as f64;
+                    let x = i as f64 + 0.1 + slot * (rank(i, j) as f64 + 0.45);
                     Some(PathElement::new(
                         vec![(x, (m - sd).max(0.0)), (x, m + sd)],
                         BLACK.stroke_width(2),
