@@ -202,3 +202,60 @@ fn bad_shards_and_scales_are_refused() {
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stderr).contains("found no scheduler"));
 }
+
+#[test]
+fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
+    use rivernav::camera::{Camera, CameraParams};
+    use rivernav::episode::{Episode, EpisodeConfig};
+    use rivernav::eval::{TeachRepeat, teach};
+    use rivernav::pilot::PilotProfile;
+    use rivernav::world::{World, resolve};
+
+    let world = World::generate(&resolve("map3").unwrap());
+    let mut camera = Camera::new(CameraParams {
+        width: 128,
+        height: 96,
+        ..CameraParams::default()
+    })
+    .unwrap();
+    let config = |seed| EpisodeConfig {
+        seed,
+        max_time_s: Some(40.0),
+        measure_clearance: false,
+        ..EpisodeConfig::default()
+    };
+    let hfov = camera.params().hfov_deg;
+    let route = teach(
+        &world,
+        config(0),
+        PilotProfile::expert(),
+        &mut camera,
+        hfov,
+        1.0,
+    );
+    assert!(
+        route.keyframes.len() > 60,
+        "{} keyframes",
+        route.keyframes.len()
+    );
+    let taught: Vec<[f32; 3]> = route.keyframes.iter().map(|k| k.position).collect();
+    let mut flown = Vec::new();
+    let summary = Episode::new(&world, config(1))
+        .with_agent(Box::new(TeachRepeat::new(route)))
+        .with_sensor(&mut camera)
+        .run(|r, _| flown.push(r.position));
+    assert!(summary.failures.is_empty(), "{:?}", summary.failures);
+    assert!(summary.distance_m > 70.0, "{summary:?}");
+    let error = |p: &[f32; 3]| {
+        taught
+            .iter()
+            .map(|q| (p[0] - q[0]).hypot(p[1] - q[1]))
+            .fold(f32::INFINITY, f32::min)
+    };
+    let mean = flown.iter().map(error).sum::<f32>() / flown.len() as f32;
+    let worst = flown.iter().map(error).fold(0.0_f32, f32::max);
+    assert!(
+        mean < 0.5 && worst < 1.5,
+        "mean {mean} m, worst {worst} m from the taught route"
+    );
+}
