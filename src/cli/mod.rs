@@ -57,8 +57,26 @@ enum Command {
     Bench(bench::BenchCommand),
 }
 
+/// Keeps rayon to one thread for commands that render and run networks in the same
+/// loop: on the software rasterizer, rayon workers left spinning by small parallel jobs
+/// starve its threads (a DAgger iteration on 2 cores took 8× longer, 35 s instead of 4.8 s
+/// in `bench dagger --controllers vae --steps 100`).
+fn one_rayon_thread() {
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global();
+}
+
 /// Runs the parsed command.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if matches!(
+        args.command,
+        Command::Dagger(_)
+            | Command::Experiment(_)
+            | Command::Bench(bench::BenchCommand::Dagger(_))
+    ) {
+        one_rayon_thread();
+    }
     match args.command {
         Command::Maps(a) => maps::run(&a),
         Command::Fly(a) => fly::run(&a),
