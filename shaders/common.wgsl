@@ -43,23 +43,20 @@ const LABEL_BRANCH: f32 = 4.0;
 
 const UP: vec3<f32> = vec3<f32>(0.0, 0.0, 1.0);
 
+// No shader branches on a uniform alone (`if (is_ortho())`): lavapipe inlines the
+// uniforms of such branches and compiles the shader again for every draw (a frame took
+// ~100 ms without its disk cache, ~9 ms with it). Both sides are computed and `select`ed.
 fn is_ortho() -> bool {
     return g.eye.w > 0.5;
 }
 
 // Unit vector from `p` towards the viewer.
 fn to_viewer(p: vec3<f32>) -> vec3<f32> {
-    if (is_ortho()) {
-        return g.eye.xyz;
-    }
-    return normalize(g.eye.xyz - p);
+    return select(normalize(g.eye.xyz - p), g.eye.xyz, is_ortho());
 }
 
 fn view_distance(p: vec3<f32>) -> f32 {
-    if (is_ortho()) {
-        return 0.0;
-    }
-    return distance(g.eye.xyz, p);
+    return select(distance(g.eye.xyz, p), 0.0, is_ortho());
 }
 
 // Size of one pixel at `p`, m.
@@ -101,15 +98,11 @@ fn ground_at(xy: vec2<f32>) -> vec4<f32> {
 
 // 1 where the sun reaches `p` (with normal `n`), 0 in a shadow; 2×2 filtered.
 fn sunlit(p: vec3<f32>, n: vec3<f32>) -> f32 {
-    if (g.shadow.x < 0.5) {
-        return 1.0;
-    }
     let q = g.light_clip_from_world * vec4<f32>(p + n * g.shadow.z, 1.0);
     let uv = vec2<f32>(q.x * 0.5 + 0.5, 0.5 - q.y * 0.5);
-    if (uv.x <= 0.0 || uv.x >= 1.0 || uv.y <= 0.0 || uv.y >= 1.0 || q.z >= 1.0) {
-        return 1.0;
-    }
-    return textureSampleCompareLevel(shadow_map, shadow_sampler, uv, q.z - g.shadow.y);
+    let outside = uv.x <= 0.0 || uv.x >= 1.0 || uv.y <= 0.0 || uv.y >= 1.0 || q.z >= 1.0;
+    let lit = textureSampleCompareLevel(shadow_map, shadow_sampler, uv, q.z - g.shadow.y);
+    return select(lit, 1.0, outside || g.shadow.x < 0.5);
 }
 
 fn sky_light(n: vec3<f32>) -> vec3<f32> {
@@ -141,12 +134,10 @@ fn sky_colour(dir: vec3<f32>) -> vec3<f32> {
 // Distance fog at `p`, worked out per vertex: rgb is the haze to add, a the share of the
 // surface's own colour that is kept (it fades fully into the haze at the far distance).
 fn fog_at(p: vec3<f32>) -> vec4<f32> {
-    if (is_ortho()) {
-        return vec4<f32>(0.0, 0.0, 0.0, 1.0);
-    }
     let d = distance(g.eye.xyz, p);
     let keep = exp(-g.sun_dir.w * d) * (1.0 - smoothstep(g.pixel.z, g.pixel.w, d));
-    return vec4<f32>(haze_colour((p - g.eye.xyz) / max(d, 1e-3)) * (1.0 - keep), keep);
+    let fog = vec4<f32>(haze_colour((p - g.eye.xyz) / max(d, 1e-3)) * (1.0 - keep), keep);
+    return select(fog, vec4<f32>(0.0, 0.0, 0.0, 1.0), is_ortho());
 }
 
 fn fogged(c: vec3<f32>, fog: vec4<f32>) -> vec3<f32> {

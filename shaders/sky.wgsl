@@ -20,10 +20,8 @@ fn vs_sky(@builtin(vertex_index) vi: u32) -> SkyOut {
 
 @fragment
 fn fs_sky(i: SkyOut) -> @location(0) vec4<f32> {
-    if (is_ortho()) {
-        // Seen from above, whatever the map does not cover reads as plain ground.
-        return encode(g.palette[0].rgb * (g.ambient.rgb + g.sun_colour.rgb * g.sun_dir.z), LABEL_GROUND);
-    }
+    // Seen from above, whatever the map does not cover reads as plain ground.
+    let ground = encode(g.palette[0].rgb * (g.ambient.rgb + g.sun_colour.rgb * g.sun_dir.z), LABEL_GROUND);
     let dir = normalize(i.ray);
     // Clouds on a plane overhead.
     let plane = dir.xy / (abs(dir.z) + 0.08);
@@ -33,5 +31,5 @@ fn fs_sky(i: SkyOut) -> @location(0) vec4<f32> {
     let s = max(dot(dir, g.sun_dir.xyz), 0.0);
     let sun = g.sun_colour.rgb * (12.0 * smoothstep(0.99955, 0.99975, s) + 0.5 * exp2(130.0 * (s - 1.0)));
     let c = mix(sky_colour(dir), cloud, cover * 0.6) + sun * step(0.0, dir.z);
-    return encode(c, LABEL_SKY);
+    return select(encode(c, LABEL_SKY), ground, is_ortho());
 }

@@ -56,7 +56,8 @@ fn fs_water(i: WaterOut) -> @location(0) vec4<f32> {
     // What the reflected ray meets: the sky, or the trees on the bank it crosses towards.
     var reflected = sky_colour(r);
     let rh = length(r.xy);
-    if (!is_ortho() && rh > 1e-4) {
+    // (Seen from above there is no tree line to reflect.)
+    if (rh > 1e-4) {
         let across = dot(r.xy / rh, i.left);
         let room = select(i.half_width + i.lateral, i.half_width - i.lateral, across > 0.0);
         let to_bank = min(max(room, 0.0) / max(abs(across), 1e-3), 400.0);
@@ -64,7 +65,7 @@ fn fs_water(i: WaterOut) -> @location(0) vec4<f32> {
         let trees = smoothstep(1.15, 0.85, r.z / rh * to_bank / line);
         let foliage = mix(g.palette[3].rgb, g.palette[4].rgb, 0.4)
             * (g.ambient.rgb * 0.8 + g.sun_colour.rgb * 0.3 * max(g.sun_dir.z, 0.0));
-        reflected = mix(reflected, foliage, trees);
+        reflected = mix(reflected, foliage, select(trees, 0.0, is_ortho()));
     }
 
     let lit = ground_at(p.xy).a;

@@ -389,30 +389,6 @@ impl Camera {
                 }
             })
             .collect();
-        if std::env::var("TRIS").is_ok() {
-            for d in &draws {
-                let t: u32 = d.terrain.iter().map(|r| r.len() as u32 / 3).sum();
-                let w: u32 = d.water.iter().map(|r| r.len() as u32 / 3).sum();
-                let v = &d.vegetation;
-                let m = |shape, lod: usize, r: &std::ops::Range<u32>| {
-                    self.units.range(shape, lod).indices.len() as u32 / 3 * r.len() as u32
-                };
-                let c = m(Shape::Sphere, 0, &v.sphere[0])
-                    + m(Shape::Sphere, 1, &v.sphere[1])
-                    + m(Shape::Cone, 0, &v.cone[0])
-                    + m(Shape::Cone, 1, &v.cone[1]);
-                eprintln!(
-                    "TRIS terrain {t} ({} draws) water {w} canopy {c} (n0 {} n1 {} c0 {} c1 {}) impostor {} ribbons {}",
-                    d.terrain.len(),
-                    v.sphere[0].len(),
-                    v.sphere[1].len(),
-                    v.cone[0].len(),
-                    v.cone[1].len(),
-                    v.impostor.len() * 2,
-                    (v.branches.end - v.trunks.start) * 2
-                );
-            }
-        }
         self.gpu.queue.write_buffer(&self.globals, 0, &globals);
         self.canopies
             .write(&self.gpu, bytemuck::cast_slice(&canopies));

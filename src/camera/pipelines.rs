@@ -201,16 +201,7 @@ impl Pipelines {
                 multisample: Default::default(),
                 fragment: r.fs.map(|fs| wgpu::FragmentState {
                     module: r.module,
-                    entry_point: Some(
-                        if std::env::var("FLAT")
-                            .map(|v| v.contains(fs) || v == "all")
-                            .unwrap_or(false)
-                        {
-                            "fs_flat"
-                        } else {
-                            fs
-                        },
-                    ),
+                    entry_point: Some(fs),
                     compilation_options: Default::default(),
                     targets: &targets,
                 }),
