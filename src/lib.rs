@@ -18,6 +18,7 @@ pub mod mcap;
 pub mod pilot;
 pub mod policy;
 pub mod record;
+pub mod threads;
 pub mod world;
 
 /// The crate version, written into every recording and model file.

@@ -24,9 +24,7 @@ use crate::eval::{FlightMetrics, MetricsBuilder, combine};
 use crate::pilot::{Control, Pilot, PilotProfile};
 use crate::policy::Controller;
 use crate::policy::features::FeatureExtractor;
-use crate::record::{
-    FlightRecorder, RrdFile, Views, flight_blueprint, log_map, partial_path, write_atomically,
-};
+use crate::record::{FlightFile, FlightFileSpec, Views, partial_path, write_atomically};
 use crate::world::{World, resolve};
 
 /// How the pilot's labels are gathered.
@@ -181,126 +179,128 @@ pub fn run(
     config: &DaggerConfig,
     options: &RunOptions<'_>,
     camera: &mut Camera,
-    progress: &mut dyn FnMut(Progress<'_>),
+    progress: &mut (dyn FnMut(Progress<'_>) + Send),
 ) -> Result<Vec<IterationReport>, DaggerError> {
-    if config.maps.is_empty() {
-        return Err(DaggerError::Config(
-            "no maps to fly: name at least one".into(),
-        ));
-    }
-    if config.steps_per_flight == 0 {
-        return Err(DaggerError::Config(
-            "steps per flight must be at least 1".into(),
-        ));
-    }
-    prepare_folder(config, options)?;
-    let worlds = config
-        .maps
-        .iter()
-        .map(|m| Ok(World::generate(&resolve(m)?)))
-        .collect::<Result<Vec<_>, DaggerError>>()?;
-    let mut learner = Learner::new(config.controller, options.encoder)?;
-    let data = dataset_dir(options.out);
-    let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
-    let mut reports = Vec::new();
-    for k in 0..=config.iterations {
-        let mut timings = Timings::default();
-        let mut maps = Vec::new();
-        let mut new_samples = 0;
-        for (map, world) in config.maps.iter().zip(&worlds) {
-            let path = chunk_path(&data, k, map);
-            let t = Instant::now();
-            let chunk = if path.exists() {
-                progress(Progress::Flight {
+    crate::threads::on_one_rayon_thread(|| {
+        if config.maps.is_empty() {
+            return Err(DaggerError::Config(
+                "no maps to fly: name at least one".into(),
+            ));
+        }
+        if config.steps_per_flight == 0 {
+            return Err(DaggerError::Config(
+                "steps per flight must be at least 1".into(),
+            ));
+        }
+        prepare_folder(config, options)?;
+        let worlds = config
+            .maps
+            .iter()
+            .map(|m| Ok(World::generate(&resolve(m)?)))
+            .collect::<Result<Vec<_>, DaggerError>>()?;
+        let mut learner = Learner::new(config.controller, options.encoder)?;
+        let data = dataset_dir(options.out);
+        let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
+        let mut reports = Vec::new();
+        for k in 0..=config.iterations {
+            let mut timings = Timings::default();
+            let mut maps = Vec::new();
+            let mut new_samples = 0;
+            for (map, world) in config.maps.iter().zip(&worlds) {
+                let path = chunk_path(&data, k, map);
+                let t = Instant::now();
+                let chunk = if path.exists() {
+                    progress(Progress::Flight {
+                        iteration: k,
+                        map,
+                        steps: config.steps_per_flight,
+                        resumed: true,
+                    });
+                    let chunk = dataset::read_chunk(&path)?;
+                    timings.io_s += t.elapsed().as_secs_f64();
+                    (chunk.header, chunk.samples)
+                } else {
+                    let _ = std::fs::remove_file(partial_path(&path));
+                    progress(Progress::Flight {
+                        iteration: k,
+                        map,
+                        steps: config.steps_per_flight,
+                        resumed: false,
+                    });
+                    let agent = match k {
+                        0 => None,
+                        _ => Some(learner.controller(&weights_dir(options.out, k - 1))?),
+                    };
+                    let flown = fly_unit(config, options, camera, world, map, k, agent, progress)?;
+                    let t = Instant::now();
+                    dataset::write_chunk(&path, &flown.0, &flown.1)?;
+                    let mut header = flown.0;
+                    header.timings.io_s += t.elapsed().as_secs_f64();
+                    timings.add(&header.timings);
+                    (header, flown.1)
+                };
+                new_samples += chunk.1.len();
+                maps.push((map.clone(), combine(&chunk.0.flights)));
+                aggregate.push(chunk.1);
+            }
+            let total: usize = aggregate.iter().map(Vec::len).sum();
+            let dir = weights_dir(options.out, k);
+            let report_path = dir.join("train.json");
+            let training = if dir.join(config.controller.weights_file()).exists() {
+                progress(Progress::Training {
                     iteration: k,
-                    map,
-                    steps: config.steps_per_flight,
+                    samples: total,
                     resumed: true,
                 });
-                let chunk = dataset::read_chunk(&path)?;
-                timings.io_s += t.elapsed().as_secs_f64();
-                (chunk.header, chunk.samples)
+                std::fs::read(&report_path)
+                    .ok()
+                    .and_then(|b| serde_json::from_slice(&b).ok())
             } else {
-                let _ = std::fs::remove_file(partial_path(&path));
-                progress(Progress::Flight {
+                progress(Progress::Training {
                     iteration: k,
-                    map,
-                    steps: config.steps_per_flight,
+                    samples: total,
                     resumed: false,
                 });
-                let agent = match k {
-                    0 => None,
-                    _ => Some(learner.controller(&weights_dir(options.out, k - 1))?),
-                };
-                let flown = fly_unit(config, options, camera, world, map, k, agent, progress)?;
-                let t = Instant::now();
-                dataset::write_chunk(&path, &flown.0, &flown.1)?;
-                let mut header = flown.0;
-                header.timings.io_s += t.elapsed().as_secs_f64();
-                timings.add(&header.timings);
-                (header, flown.1)
+                let previous = (k > 0).then(|| weights_dir(options.out, k - 1));
+                if let (Some(prev), 0) = (&previous, new_samples) {
+                    // Nothing new to learn from: retraining would only drift the policy.
+                    learner.keep(prev, &dir)?;
+                    Some(TrainReport {
+                        samples: total,
+                        loss: None,
+                        seconds: 0.0,
+                    })
+                } else {
+                    let report = learner.train(
+                        &aggregate,
+                        previous.as_deref(),
+                        &dir,
+                        &config.budget,
+                        config.seed ^ u64::from(k).wrapping_mul(0x9e37_79b9),
+                        &mut |p| progress(Progress::Batch(p)),
+                    )?;
+                    timings.training_s += report.seconds;
+                    Some(report)
+                }
             };
-            new_samples += chunk.1.len();
-            maps.push((map.clone(), combine(&chunk.0.flights)));
-            aggregate.push(chunk.1);
-        }
-        let total: usize = aggregate.iter().map(Vec::len).sum();
-        let dir = weights_dir(options.out, k);
-        let report_path = dir.join("train.json");
-        let training = if dir.join(config.controller.weights_file()).exists() {
-            progress(Progress::Training {
-                iteration: k,
-                samples: total,
-                resumed: true,
-            });
-            std::fs::read(&report_path)
-                .ok()
-                .and_then(|b| serde_json::from_slice(&b).ok())
-        } else {
-            progress(Progress::Training {
-                iteration: k,
-                samples: total,
-                resumed: false,
-            });
-            let previous = (k > 0).then(|| weights_dir(options.out, k - 1));
-            if let (Some(prev), 0) = (&previous, new_samples) {
-                // Nothing new to learn from: retraining would only drift the policy.
-                learner.keep(prev, &dir)?;
-                Some(TrainReport {
-                    samples: total,
-                    loss: None,
-                    seconds: 0.0,
-                })
-            } else {
-                let report = learner.train(
-                    &aggregate,
-                    previous.as_deref(),
-                    &dir,
-                    &config.budget,
-                    config.seed ^ u64::from(k).wrapping_mul(0x9e37_79b9),
-                    &mut |p| progress(Progress::Batch(p)),
-                )?;
-                timings.training_s += report.seconds;
-                Some(report)
+            if let Some(r) = &training {
+                write_json(&report_path, r)?;
             }
-        };
-        if let Some(r) = &training {
-            write_json(&report_path, r)?;
+            let report = IterationReport {
+                iteration: k,
+                combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
+                maps,
+                new_samples,
+                total_samples: total,
+                training,
+                timings,
+            };
+            progress(Progress::Iteration(&report));
+            reports.push(report);
+            write_metrics(options.out, &reports)?;
         }
-        let report = IterationReport {
-            iteration: k,
-            combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
-            maps,
-            new_samples,
-            total_samples: total,
-            training,
-            timings,
-        };
-        progress(Progress::Iteration(&report));
-        reports.push(report);
-        write_metrics(options.out, &reports)?;
-    }
-    Ok(reports)
+        Ok(reports)
+    })
 }
 
 /// Checks the output folder: a new run needs it free of runs, a resumed one needs the same
@@ -385,28 +385,6 @@ fn fly_unit(
     let dt = episode_config.flight.control_dt_s;
     episode_config.max_time_s = Some(config.steps_per_flight as f32 * dt - dt / 2.0);
     let id = format!("{}-iter{k}", config.controller.name());
-    let recording = match options.record {
-        true => {
-            let dir = options.out.join("recordings");
-            std::fs::create_dir_all(&dir).map_err(|e| DaggerError::Io {
-                path: dir.clone(),
-                reason: e.to_string(),
-            })?;
-            let views = Views {
-                camera: true,
-                network: config.controller != ControllerKind::Ridge,
-            };
-            let file = RrdFile::create(
-                &dir.join(format!("iter-{k}-{map}.rrd")),
-                flight_blueprint(&id, views),
-            )?;
-            let topdown = camera.topdown(world, 2048)?;
-            log_map(&file.stream, world, Some(&topdown))
-                .map_err(crate::record::RecordError::from)?;
-            Some(file)
-        }
-        false => None,
-    };
     let meta = FlightMeta {
         rivernav_version: crate::VERSION.into(),
         map: map.to_string(),
@@ -416,10 +394,32 @@ fn fly_unit(
         weights_sha256: None,
         pilot: Some(config.pilot.clone()),
     };
-    let mut recorder = recording
-        .as_ref()
-        .map(|r| FlightRecorder::new(&r.stream, &id, &meta, camera.params().hfov_deg))
-        .transpose()?;
+    let mut recorder = match options.record {
+        true => {
+            let dir = options.out.join("recordings");
+            std::fs::create_dir_all(&dir).map_err(|e| DaggerError::Io {
+                path: dir.clone(),
+                reason: e.to_string(),
+            })?;
+            let topdown = camera.topdown(world, 2048)?;
+            let spec = FlightFileSpec {
+                id: &id,
+                views: Views {
+                    camera: true,
+                    network: config.controller != ControllerKind::Ridge,
+                },
+                world,
+                topdown: Some(&topdown),
+                meta: &meta,
+                hfov_deg: camera.params().hfov_deg,
+            };
+            Some(FlightFile::create(
+                &dir.join(format!("iter-{k}-{map}.rrd")),
+                &spec,
+            )?)
+        }
+        false => None,
+    };
 
     let pilot = Pilot::new(config.pilot.clone(), seed);
     let has_agent = agent.is_some();
@@ -486,7 +486,8 @@ fn fly_unit(
         }
         if let Some(rec) = recorder.as_mut() {
             let t = Instant::now();
-            rec.record(&r, Some(frame), explanation.as_ref())?;
+            rec.recorder()
+                .record(&r, Some(frame), explanation.as_ref())?;
             timings.io_s += t.elapsed().as_secs_f64();
         }
         progress(Progress::Step);
@@ -504,9 +505,6 @@ fn fly_unit(
     let t = Instant::now();
     if let Some(rec) = recorder {
         rec.finish(&summary)?;
-    }
-    if let Some(file) = recording {
-        file.finish()?;
     }
     timings.io_s += t.elapsed().as_secs_f64();
     let feature_len = samples.first().map_or(0, |s| s.features.len());

@@ -21,7 +21,7 @@ use crate::eval::{
 use crate::flight::FlightParams;
 use crate::pilot::{Level, Pilot, PilotProfile};
 use crate::policy::Controller;
-use crate::record::{FlightRecorder, RrdFile, Views, flight_blueprint, log_map};
+use crate::record::{FlightFile, FlightFileSpec, Views};
 use crate::world::{Light, World, resolve};
 
 /// One DAgger iteration of a pilot, per difficulty.
@@ -122,7 +122,7 @@ pub struct UnitContext<'a> {
     /// The camera.
     pub camera: &'a mut Camera,
     /// Called after each control step flown.
-    pub on_step: &'a mut dyn FnMut(),
+    pub on_step: &'a mut (dyn FnMut() + Send),
 }
 
 /// Runs unit `name`.
@@ -318,7 +318,7 @@ struct Flown {
 struct Tester<'a> {
     camera: &'a mut Camera,
     record_dir: Option<std::path::PathBuf>,
-    on_step: &'a mut dyn FnMut(),
+    on_step: &'a mut (dyn FnMut() + Send),
     processing: Vec<f32>,
 }
 
@@ -334,30 +334,6 @@ impl Tester<'_> {
         id: &str,
     ) -> Result<Flown, DaggerError> {
         let name = agent.name().to_string();
-        let file = match &self.record_dir {
-            Some(dir) => {
-                std::fs::create_dir_all(dir).map_err(|e| DaggerError::Io {
-                    path: dir.clone(),
-                    reason: e.to_string(),
-                })?;
-                let views = Views {
-                    camera: true,
-                    network: name != "ridge",
-                };
-                let file = RrdFile::create(
-                    &dir.join(format!("{id}.rrd")),
-                    flight_blueprint(&name, views),
-                )?;
-                log_map(
-                    &file.stream,
-                    world,
-                    Some(&self.camera.topdown(world, 2048)?),
-                )
-                .map_err(crate::record::RecordError::from)?;
-                Some(file)
-            }
-            None => None,
-        };
         let meta = FlightMeta {
             rivernav_version: crate::VERSION.into(),
             map: map.to_string(),
@@ -367,11 +343,28 @@ impl Tester<'_> {
             weights_sha256: None,
             pilot: pilot.as_ref().map(|p| p.profile.clone()),
         };
-        let hfov = self.camera.params().hfov_deg;
-        let mut recorder = file
-            .as_ref()
-            .map(|f| FlightRecorder::new(&f.stream, &name, &meta, hfov))
-            .transpose()?;
+        let mut recorder = match &self.record_dir {
+            Some(dir) => {
+                std::fs::create_dir_all(dir).map_err(|e| DaggerError::Io {
+                    path: dir.clone(),
+                    reason: e.to_string(),
+                })?;
+                let topdown = self.camera.topdown(world, 2048)?;
+                let spec = FlightFileSpec {
+                    id: &name,
+                    views: Views {
+                        camera: true,
+                        network: name != "ridge",
+                    },
+                    world,
+                    topdown: Some(&topdown),
+                    meta: &meta,
+                    hfov_deg: self.camera.params().hfov_deg,
+                };
+                Some(FlightFile::create(&dir.join(format!("{id}.rrd")), &spec)?)
+            }
+            None => None,
+        };
         let dt = config.flight.control_dt_s;
         let mut episode = Episode::new(world, config)
             .with_agent(agent)
@@ -392,7 +385,8 @@ impl Tester<'_> {
                 commands.push([p, a]);
             }
             if let Some(rec) = recorder.as_mut() {
-                rec.record(&r, episode.frame(), explanation.as_ref())?;
+                rec.recorder()
+                    .record(&r, episode.frame(), explanation.as_ref())?;
             }
             (self.on_step)();
         }
@@ -403,9 +397,6 @@ impl Tester<'_> {
         }
         if let Some(rec) = recorder {
             rec.finish(&summary)?;
-        }
-        if let Some(f) = file {
-            f.finish()?;
         }
         Ok(Flown {
             metrics: metrics.finish(summary.distance_m),

@@ -59,8 +59,8 @@ impl Series {
 type UavRows = (Vec<f64>, Vec<i64>, Vec<[f32; 2]>, Vec<[u8; 3]>);
 
 /// Records one flight into an open recording.
-pub struct FlightRecorder<'r> {
-    rec: &'r RecordingStream,
+pub struct FlightRecorder {
+    rec: RecordingStream,
     id: String,
     series: Vec<(String, Series)>,
     uav: UavRows,
@@ -71,11 +71,11 @@ pub struct FlightRecorder<'r> {
     rows: usize,
 }
 
-impl<'r> FlightRecorder<'r> {
+impl FlightRecorder {
     /// Starts flight `id`, logging its metadata (any serialisable description) and series
     /// styles; `hfov_deg` is the camera's horizontal field of view (for the map's frustum).
     pub fn new(
-        rec: &'r RecordingStream,
+        rec: &RecordingStream,
         id: &str,
         meta: &impl Serialize,
         hfov_deg: f32,
@@ -115,7 +115,7 @@ impl<'r> FlightRecorder<'r> {
             )?;
         }
         Ok(Self {
-            rec,
+            rec: rec.clone(),
             id: id.to_string(),
             series: styles
                 .iter()
@@ -141,7 +141,7 @@ impl<'r> FlightRecorder<'r> {
         if let Some(frame) = frame {
             let writer = self
                 .images
-                .get_or_insert_with(|| ImageWriter::new(self.rec, &self.id));
+                .get_or_insert_with(|| ImageWriter::new(&self.rec, &self.id));
             writer.push(t, k, frame, explanation)?;
         }
         let values = [
@@ -234,7 +234,7 @@ impl<'r> FlightRecorder<'r> {
 
     fn flush(&mut self) -> Result<(), RecordError> {
         for (path, s) in &mut self.series {
-            s.flush(self.rec, path)?;
+            s.flush(&self.rec, path)?;
         }
         let (times, steps, xy, colours) = &mut self.uav;
         if !times.is_empty() {

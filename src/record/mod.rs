@@ -6,6 +6,7 @@ mod colors;
 mod compare;
 mod file;
 mod flight;
+mod flight_file;
 mod images;
 mod map;
 mod replay;
@@ -16,6 +17,7 @@ pub use blueprint::{Views, compare_blueprint, flight_blueprint, hotspots_bluepri
 pub use compare::{log_summary_table, summary_table};
 pub use file::{OutputError, PendingFile, partial_path, write_atomically};
 pub use flight::FlightRecorder;
+pub use flight_file::{FlightFile, FlightFileSpec};
 pub use images::{ImageWriter, heatmap_png, jpeg};
 pub use map::{log_map, map_xy};
 pub use replay::ReplayRecorder;
