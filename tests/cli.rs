@@ -122,3 +122,56 @@ fn failing_flights_report_the_cause() {
         "{v}"
     );
 }
+
+#[test]
+fn baseline_tables_each_controllers_distance_before_its_first_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bc.md");
+    let (ok, stdout, err) = rivernav(&[
+        "baseline",
+        "--controllers",
+        "straight,ridge",
+        "--maps",
+        "hard:seed=5:len=120",
+        "--trials",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "baseline failed: {err}");
+    let table = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(stdout, table, "the printed table is the written one");
+    assert!(
+        table.contains("| map | length (m) | straight | ridge |"),
+        "{table}"
+    );
+    let trials: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap())
+            .unwrap();
+    assert_eq!(trials.len(), 4, "2 controllers × 2 trials");
+    let straight: Vec<&serde_json::Value> = trials
+        .iter()
+        .filter(|t| t["controller"] == "straight")
+        .collect();
+    for t in &straight {
+        let d = t["distance_m"].as_f64().unwrap();
+        assert!(
+            d > 0.0 && d < 120.0,
+            "0 deg/s on a hard river fails early: {t}"
+        );
+        assert_ne!(t["outcome"], "end", "{t}");
+    }
+    assert_eq!(straight[0]["start"], "start");
+    assert_eq!(straight[1]["start"], "random");
+    // As the table computes it, in f32.
+    let d = |t: &serde_json::Value| t["distance_m"].as_f64().unwrap() as f32;
+    let mean = (d(straight[0]) + d(straight[1])) / 2.0;
+    let row = table.lines().find(|l| l.starts_with("| hard")).unwrap();
+    assert!(
+        row.contains(&format!(
+            "{mean:.1} ({})",
+            straight[0]["outcome"].as_str().unwrap()
+        )),
+        "the cell is the mean over trials with the first outcome: {row}, mean {mean:.1}"
+    );
+}

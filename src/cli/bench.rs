@@ -25,6 +25,26 @@ pub enum BenchCommand {
     /// iteration on the maps), split into rendering, features, inference, simulation,
     /// retraining and I/O.
     Dagger(DaggerBenchArgs),
+    /// What recording costs: one flight headless, then the same flight recorded with camera,
+    /// Grad-CAM and reconstruction; wall times, overhead and the `.rrd` size.
+    Record(RecordArgs),
+}
+
+/// Flags of `bench record`.
+#[derive(Debug, Args)]
+pub struct RecordArgs {
+    /// The map (the default is 250 m long: about 1,250 control steps at 2 m/s).
+    #[arg(long, default_value = "easy:summer:normal:seed=3:len=250")]
+    map: String,
+    /// The controller flying (the expert watches and takes over, so the flight is whole).
+    #[arg(long, default_value = "vae")]
+    controller: String,
+    /// Where to keep the recording (default: a scratch file, removed afterwards).
+    #[arg(long)]
+    keep: Option<std::path::PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Flags of `bench controllers`.
@@ -87,7 +107,77 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Camera(a) => camera(a),
         BenchCommand::Controllers(a) => controllers(a),
         BenchCommand::Dagger(a) => dagger(a),
+        BenchCommand::Record(a) => record(a),
     }
+}
+
+/// Flies the same flight twice, headless and recorded, and compares.
+fn record(a: &RecordArgs) -> anyhow::Result<()> {
+    use super::fly::{FlightOpts, views};
+    use rivernav::record::{RrdFile, flight_blueprint};
+    let setup = FlightOpts {
+        pilot: Some("expert".into()),
+        seed: 1,
+        ..FlightOpts::on(&a.map)
+    }
+    .setup()?;
+    // Warm up: the scene, its shadow map and the controller's first run are not timed.
+    {
+        let state = spawn_state(&setup.world, 0.0, &setup.config.flight);
+        setup.camera()?.render(&setup.world, &state)?;
+    }
+    let name = Some(a.controller.as_str());
+    let headless = setup.fly(name, None, None, None, true)?;
+    let path = match &a.keep {
+        Some(p) => p.clone(),
+        None => std::env::temp_dir().join(format!("rivernav-bench-{}.rrd", std::process::id())),
+    };
+    let started = Instant::now();
+    let rrd = RrdFile::create(&path, flight_blueprint(&a.controller, views(name)))?;
+    setup.log_map(&rrd.stream)?;
+    let recorded = setup.fly(name, None, Some(&rrd.stream), None, true)?;
+    rrd.finish()?;
+    let recorded_s = started.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&path)?.len();
+    if a.keep.is_none() {
+        let _ = std::fs::remove_file(&path);
+    }
+    let steps = recorded.summary.steps;
+    let overhead = recorded_s / headless.wall_s - 1.0;
+    let logging_s = recorded_s - headless.wall_s - recorded.explain_s;
+    let mb = bytes as f64 / 1e6;
+    if a.json {
+        println!(
+            "{}",
+            json!({
+                "map": a.map, "controller": a.controller, "steps": steps,
+                "headless_s": headless.wall_s, "recorded_s": recorded_s,
+                "overhead": overhead, "explain_s": recorded.explain_s, "logging_s": logging_s,
+                "rrd_bytes": bytes, "rrd_mb": mb,
+                "same_flight": headless.summary.steps == steps,
+            })
+        );
+    } else {
+        println!(
+            "bench record ({} on {}, {steps} steps, expert watching)",
+            a.controller, a.map
+        );
+        println!("  headless flight            {:>8.2} s", headless.wall_s);
+        println!(
+            "  recorded flight            {recorded_s:>8.2} s ({:+.0} %)",
+            overhead * 100.0
+        );
+        println!(
+            "    explanations (Grad-CAM, reconstruction)  {:>6.2} s",
+            recorded.explain_s
+        );
+        println!("    logging (map, encoding, writing)         {logging_s:>6.2} s");
+        println!(
+            "  recording size             {mb:>8.1} MB ({:.1} kB per step)",
+            bytes as f64 / 1e3 / steps.max(1) as f64
+        );
+    }
+    Ok(())
 }
 
 /// Times the shipped controllers on synthetic 320×240 frames.

@@ -98,6 +98,22 @@ pub struct Setup {
 }
 
 impl FlightOpts {
+    /// The defaults of the flags, on `map`: 5 m, 2 m/s, from the river's start, seed 0,
+    /// no pilot, stop at the first failure.
+    pub fn on(map: &str) -> Self {
+        Self {
+            map: map.into(),
+            pilot: None,
+            seed: 0,
+            height: 5.0,
+            speed: 2.0,
+            start: "start".into(),
+            leave_river_fails: false,
+            respawn: false,
+            min_distance: None,
+        }
+    }
+
     /// Validates the flags.
     pub fn setup(&self) -> anyhow::Result<Setup> {
         let spec = resolve(&self.map)?;
@@ -158,6 +174,8 @@ pub struct Flown {
     pub summary: Summary,
     /// Wall time, s.
     pub wall_s: f64,
+    /// Of it, computing the explanations (Grad-CAM, reconstruction) for the recording, s.
+    pub explain_s: f64,
 }
 
 impl Setup {
@@ -245,9 +263,13 @@ impl Setup {
         );
         bar.set_message(format!("{id} on {}", self.map));
         let started = Instant::now();
+        let mut explain_s = 0.0;
         while let Some(step) = episode.step() {
             if let Some(r) = recorder.as_mut() {
-                r.record(&step, episode.frame(), episode.explanation().as_ref())?;
+                let t = Instant::now();
+                let explanation = episode.explanation();
+                explain_s += t.elapsed().as_secs_f64();
+                r.record(&step, episode.frame(), explanation.as_ref())?;
             }
             if let Some(w) = jsonl.as_mut() {
                 serde_json::to_writer(&mut **w, &step)?;
@@ -269,6 +291,7 @@ impl Setup {
             id,
             summary,
             wall_s,
+            explain_s,
         })
     }
 }
@@ -434,15 +457,9 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let setup = FlightOpts {
-        map: "novel1".into(),
         pilot: Some("expert".into()),
         seed: 7,
-        height: 5.0,
-        speed: 2.0,
-        start: "start".into(),
-        leave_river_fails: false,
-        respawn: false,
-        min_distance: None,
+        ..FlightOpts::on("novel1")
     }
     .setup()?;
     let names: Vec<&str> = DEMO_CONTROLLERS.to_vec();

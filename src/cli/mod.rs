@@ -1,5 +1,6 @@
 //! Subcommands. Each parses its flags into library types and reports; no simulation here.
 
+mod baseline;
 mod bench;
 mod compare;
 mod dagger;
@@ -28,13 +29,17 @@ enum Command {
     Maps(maps::MapsArgs),
     /// Fly one flight headless and print a summary.
     Fly(fly::FlyArgs),
-    /// The main job: the expert flies a catalogue map; writes recordings/demo.rrd.
+    /// The main job: ridge, e2e and vae fly novel1 under the expert's supervision into
+    /// recordings/demo.rrd, which opens in the viewer.
     Demo(fly::DemoArgs),
     /// Fly several controllers from the same start into one side-by-side recording, or
     /// merge flights from existing recordings.
     Compare(compare::CompareArgs),
     /// Write the camera frame at a point of a map (and the top-down map) as PNG.
     Snapshot(snapshot::SnapshotArgs),
+    /// The behavioural-cloning baseline: each controller flies alone from the start of each
+    /// map until its first failure; a table of the distances.
+    Baseline(baseline::BaselineArgs),
     /// Open recordings in the embedded Rerun viewer, laid out.
     View(view::ViewArgs),
     /// Train a network or the ridge model on simulated expert data; writes safetensors + JSON.
@@ -57,26 +62,8 @@ enum Command {
     Bench(bench::BenchCommand),
 }
 
-/// Keeps rayon to one thread for commands that render and run networks in the same
-/// loop: on the software rasterizer, rayon workers left spinning by small parallel jobs
-/// starve its threads (a DAgger iteration on 2 cores took 8× longer, 35 s instead of 4.8 s
-/// in `bench dagger --controllers vae --steps 100`).
-fn one_rayon_thread() {
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build_global();
-}
-
 /// Runs the parsed command.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if matches!(
-        args.command,
-        Command::Dagger(_)
-            | Command::Experiment(_)
-            | Command::Bench(bench::BenchCommand::Dagger(_))
-    ) {
-        one_rayon_thread();
-    }
     match args.command {
         Command::Maps(a) => maps::run(&a),
         Command::Fly(a) => fly::run(&a),
@@ -85,6 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Snapshot(a) => snapshot::run(&a),
         Command::View(a) => view::run(&a),
         Command::Train(a) => train::run(&a),
+        Command::Baseline(a) => baseline::run(&a),
         Command::Dagger(a) => dagger::run_dagger(&a),
         Command::Hotspots(a) => hotspots::run(&a),
         Command::Experiment(e) => experiment::run(&e),

@@ -140,6 +140,7 @@ pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, View
                 started,
                 target,
                 settle,
+                loaded_at: None,
                 requested: false,
                 report: report_in,
                 error: error_in,
@@ -198,6 +199,8 @@ struct Shell {
     started: Instant,
     target: Option<PathBuf>,
     settle: Duration,
+    /// When the viewer had taken in every message of the files.
+    loaded_at: Option<Instant>,
     requested: bool,
     report: std::sync::Arc<std::sync::Mutex<Option<f64>>>,
     error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
@@ -228,7 +231,14 @@ impl eframe::App for Shell {
         };
         let ctx = ui.ctx().clone();
         ctx.request_repaint();
-        if !self.requested && self.started.elapsed() >= self.settle {
+        // The picture waits until every message is in and the images had time to decode.
+        if self.loaded_at.is_none() && self.inner.msg_receive_set().queue_len() == 0 {
+            self.loaded_at = Some(Instant::now());
+        }
+        let loaded = self
+            .loaded_at
+            .is_some_and(|t| t.elapsed() >= Duration::from_secs(2));
+        if !self.requested && loaded && self.started.elapsed() >= self.settle {
             ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
             self.requested = true;
         }

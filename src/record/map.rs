@@ -130,6 +130,8 @@ pub fn log_map(
                 .iter()
                 .map(|b| format!("branch {:.1} m up", 0.5 * (b.start.z + b.end.z))),
         )
+        // Heights on hover: dozens of always-on labels would hide the failure markers.
+        .with_show_labels(false)
         .with_draw_order(3.0),
     )?;
     Ok(())
