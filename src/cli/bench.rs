@@ -53,6 +53,9 @@ pub struct ControllersArgs {
     /// Commands to time per controller and thread setting (after a warm-up).
     #[arg(long, default_value_t = 200)]
     iterations: usize,
+    /// Images per training-throughput run (one epoch at batch 64, all threads; 0: skip).
+    #[arg(long, default_value_t = 640)]
+    train_images: usize,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -207,9 +210,26 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
             rows.push(json!({"controller": name, "threads": label, "mean_ms": s.mean_ms, "std_ms": s.std_ms, "frames": a.iterations}));
         }
     }
+    let training = training_throughput(a.train_images)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        let mut out = serde_json::Map::new();
+        for name in ["ridge", "e2e", "vae"] {
+            let of = |label: &str| {
+                rows.iter()
+                    .find(|r| r["controller"] == name && r["threads"] == label)
+                    .cloned()
+            };
+            let (one, all) = (of("one"), of("all"));
+            let mut entry = one.clone().unwrap_or_default();
+            entry["all_threads"] = all.unwrap_or_default();
+            out.insert(name.into(), entry);
+        }
+        out.insert("training_images_per_s".into(), json!(training));
+        println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
+        for (net, ips) in &training {
+            println!("training {net}: {ips:.0} images/s (batch 64, all threads)");
+        }
         println!(
             "{:>6} {:>8} {:>10} {:>8}",
             "ctrl", "threads", "mean ms", "std ms"
@@ -225,6 +245,37 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// Training throughput, images/s, of the β-VAE and the ResNet-8 over one epoch of `n`
+/// synthetic images at batch 64 on all threads (no hold-out).
+fn training_throughput(n: usize) -> anyhow::Result<Vec<(&'static str, f64)>> {
+    use rivernav::policy::{
+        BetaVae, Model, ResNet8, ResNet8Config, TrainConfig, VaeConfig, synthetic_frames,
+        train_e2e, train_vae,
+    };
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let frames = synthetic_frames();
+    let images: Vec<_> = (0..n)
+        .map(|i| rivernav::camera::network_input(&frames[i % frames.len()]))
+        .collect();
+    let labels: Vec<f32> = (0..n).map(|i| (i % 90) as f32 - 45.0).collect();
+    let cfg = TrainConfig {
+        epochs: 1,
+        holdout_fraction: 0.0,
+        ..TrainConfig::default()
+    };
+    let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+    let t = Instant::now();
+    train_vae(&mut vae, &images, &cfg, &mut |_| {})?;
+    let vae_ips = n as f64 / t.elapsed().as_secs_f64();
+    let mut e2e = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
+    let t = Instant::now();
+    train_e2e(&mut e2e, &images, &labels, &cfg, &mut |_| {})?;
+    let e2e_ips = n as f64 / t.elapsed().as_secs_f64();
+    Ok(vec![("vae", vae_ips), ("e2e", e2e_ips)])
 }
 
 /// Times iteration 0 and iteration 1 of a DAgger run per controller in a scratch folder.
