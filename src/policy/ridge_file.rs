@@ -136,7 +136,7 @@ impl RidgeFile {
                 source,
             },
         })?;
-        let meta = read_meta(&meta_path)?;
+        let meta = read_meta(path, &meta_path)?;
         let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| {
             WeightsError::Corrupt {
                 path: path.to_path_buf(),
@@ -200,9 +200,10 @@ impl RidgeFile {
 }
 
 /// Reads and checks a ridge sidecar: present, JSON, `ridge`, on the features this build gives.
-fn read_meta(meta_path: &Path) -> Result<RidgeMeta, WeightsError> {
+fn read_meta(weights: &Path, meta_path: &Path) -> Result<RidgeMeta, WeightsError> {
     let text = std::fs::read_to_string(meta_path).map_err(|source| match source.kind() {
         std::io::ErrorKind::NotFound => WeightsError::MetadataMissing {
+            weights: weights.to_path_buf(),
             path: meta_path.to_path_buf(),
         },
         _ => WeightsError::Io {

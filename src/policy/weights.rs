@@ -183,8 +183,10 @@ pub enum WeightsError {
         found: String,
     },
     /// The metadata sidecar does not exist.
-    #[error("{}: metadata file not found (written next to the weights by `save`)", path.display())]
+    #[error("{}: its metadata file {} is missing (`save` writes it next to the weights; copy it along with them)", weights.display(), path.display())]
     MetadataMissing {
+        /// The weights file.
+        weights: PathBuf,
         /// The sidecar's path.
         path: PathBuf,
     },
@@ -269,7 +271,7 @@ impl<N: Network> Model<N> {
             },
         })?;
         let meta_path = sidecar_path(path);
-        let sidecar: SidecarIn<N::Config> = read_sidecar(&meta_path, N::ARCHITECTURE)?;
+        let sidecar: SidecarIn<N::Config> = read_sidecar(path, &meta_path, N::ARCHITECTURE)?;
         let expected_input = N::input_normalisation(&sidecar.config);
         if sidecar.meta.input_normalisation != expected_input {
             return Err(WeightsError::WrongInput {
@@ -411,6 +413,7 @@ fn rename(from: &Path, to: &Path) -> Result<(), WeightsError> {
 
 /// Reads and checks a metadata sidecar: present, JSON, of `architecture`, complete.
 fn read_sidecar<C: DeserializeOwned>(
+    weights: &Path,
     meta_path: &Path,
     architecture: &str,
 ) -> Result<SidecarIn<C>, WeightsError> {
@@ -420,6 +423,7 @@ fn read_sidecar<C: DeserializeOwned>(
     };
     let text = std::fs::read_to_string(meta_path).map_err(|source| match source.kind() {
         std::io::ErrorKind::NotFound => WeightsError::MetadataMissing {
+            weights: weights.to_path_buf(),
             path: meta_path.to_path_buf(),
         },
         _ => WeightsError::Io {
