@@ -1,6 +1,6 @@
 //! `rivernav baseline`: the behavioural-cloning baseline. Each controller (the shipped
-//! weights, trained on expert demonstrations from map1–map6 by `rivernav train`, or the
-//! weights in `--weights-dir`) flies alone from the start of each map until its first
+//! weights, trained on expert demonstrations from map1–map6 by `rivernav train`; the
+//! `RIVERNAV_ASSETS` folder instead when it is set) flies alone from the start of each map until its first
 //! failure; the distance before it, per map and controller, as a table.
 
 use std::fmt::Write as _;
@@ -65,13 +65,13 @@ pub fn run(args: &BaselineArgs) -> anyhow::Result<()> {
     let mut trials = Vec::new();
     for map in &args.maps {
         for trial in 0..args.trials {
+            let start = setup_start(trial);
             let setup = FlightOpts {
                 seed: trial,
-                start: setup_start(trial).into(),
+                start: start.into(),
                 ..FlightOpts::on(map)
             }
             .setup()?;
-            let start = setup_start(trial);
             for c in &args.controllers {
                 bar.set_message(format!("{c} on {map}"));
                 let flown = setup.fly(Some(c), None, None, None, true)?;

@@ -219,9 +219,8 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
                     .find(|r| r["controller"] == name && r["threads"] == label)
                     .cloned()
             };
-            let (one, all) = (of("one"), of("all"));
-            let mut entry = one.clone().unwrap_or_default();
-            entry["all_threads"] = all.unwrap_or_default();
+            let mut entry = of("one").unwrap_or_default();
+            entry["all_threads"] = of("all").unwrap_or_default();
             out.insert(name.into(), entry);
         }
         out.insert("training_images_per_s".into(), json!(training));

@@ -181,126 +181,133 @@ pub fn run(
     camera: &mut Camera,
     progress: &mut (dyn FnMut(Progress<'_>) + Send),
 ) -> Result<Vec<IterationReport>, DaggerError> {
-    crate::threads::on_one_rayon_thread(|| {
-        if config.maps.is_empty() {
-            return Err(DaggerError::Config(
-                "no maps to fly: name at least one".into(),
-            ));
-        }
-        if config.steps_per_flight == 0 {
-            return Err(DaggerError::Config(
-                "steps per flight must be at least 1".into(),
-            ));
-        }
-        prepare_folder(config, options)?;
-        let worlds = config
-            .maps
-            .iter()
-            .map(|m| Ok(World::generate(&resolve(m)?)))
-            .collect::<Result<Vec<_>, DaggerError>>()?;
-        let mut learner = Learner::new(config.controller, options.encoder)?;
-        let data = dataset_dir(options.out);
-        let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
-        let mut reports = Vec::new();
-        for k in 0..=config.iterations {
-            let mut timings = Timings::default();
-            let mut maps = Vec::new();
-            let mut new_samples = 0;
-            for (map, world) in config.maps.iter().zip(&worlds) {
-                let path = chunk_path(&data, k, map);
-                let t = Instant::now();
-                let chunk = if path.exists() {
-                    progress(Progress::Flight {
-                        iteration: k,
-                        map,
-                        steps: config.steps_per_flight,
-                        resumed: true,
-                    });
-                    let chunk = dataset::read_chunk(&path)?;
-                    timings.io_s += t.elapsed().as_secs_f64();
-                    (chunk.header, chunk.samples)
-                } else {
-                    let _ = std::fs::remove_file(partial_path(&path));
-                    progress(Progress::Flight {
-                        iteration: k,
-                        map,
-                        steps: config.steps_per_flight,
-                        resumed: false,
-                    });
-                    let agent = match k {
-                        0 => None,
-                        _ => Some(learner.controller(&weights_dir(options.out, k - 1))?),
-                    };
-                    let flown = fly_unit(config, options, camera, world, map, k, agent, progress)?;
-                    let t = Instant::now();
-                    dataset::write_chunk(&path, &flown.0, &flown.1)?;
-                    let mut header = flown.0;
-                    header.timings.io_s += t.elapsed().as_secs_f64();
-                    timings.add(&header.timings);
-                    (header, flown.1)
-                };
-                new_samples += chunk.1.len();
-                maps.push((map.clone(), combine(&chunk.0.flights)));
-                aggregate.push(chunk.1);
-            }
-            let total: usize = aggregate.iter().map(Vec::len).sum();
-            let dir = weights_dir(options.out, k);
-            let report_path = dir.join("train.json");
-            let training = if dir.join(config.controller.weights_file()).exists() {
-                progress(Progress::Training {
+    crate::threads::on_one_rayon_thread(|| run_here(config, options, camera, progress))
+}
+
+fn run_here(
+    config: &DaggerConfig,
+    options: &RunOptions<'_>,
+    camera: &mut Camera,
+    progress: &mut (dyn FnMut(Progress<'_>) + Send),
+) -> Result<Vec<IterationReport>, DaggerError> {
+    if config.maps.is_empty() {
+        return Err(DaggerError::Config(
+            "no maps to fly: name at least one".into(),
+        ));
+    }
+    if config.steps_per_flight == 0 {
+        return Err(DaggerError::Config(
+            "steps per flight must be at least 1".into(),
+        ));
+    }
+    prepare_folder(config, options)?;
+    let worlds = config
+        .maps
+        .iter()
+        .map(|m| Ok(World::generate(&resolve(m)?)))
+        .collect::<Result<Vec<_>, DaggerError>>()?;
+    let mut learner = Learner::new(config.controller, options.encoder)?;
+    let data = dataset_dir(options.out);
+    let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
+    let mut reports = Vec::new();
+    for k in 0..=config.iterations {
+        let mut timings = Timings::default();
+        let mut maps = Vec::new();
+        let mut new_samples = 0;
+        for (map, world) in config.maps.iter().zip(&worlds) {
+            let path = chunk_path(&data, k, map);
+            let t = Instant::now();
+            let chunk = if path.exists() {
+                progress(Progress::Flight {
                     iteration: k,
-                    samples: total,
+                    map,
+                    steps: config.steps_per_flight,
                     resumed: true,
                 });
-                std::fs::read(&report_path)
-                    .ok()
-                    .and_then(|b| serde_json::from_slice(&b).ok())
+                let chunk = dataset::read_chunk(&path)?;
+                timings.io_s += t.elapsed().as_secs_f64();
+                (chunk.header, chunk.samples)
             } else {
-                progress(Progress::Training {
+                let _ = std::fs::remove_file(partial_path(&path));
+                progress(Progress::Flight {
                     iteration: k,
-                    samples: total,
+                    map,
+                    steps: config.steps_per_flight,
                     resumed: false,
                 });
-                let previous = (k > 0).then(|| weights_dir(options.out, k - 1));
-                if let (Some(prev), 0) = (&previous, new_samples) {
-                    // Nothing new to learn from: retraining would only drift the policy.
-                    learner.keep(prev, &dir)?;
-                    Some(TrainReport {
-                        samples: total,
-                        loss: None,
-                        seconds: 0.0,
-                    })
-                } else {
-                    let report = learner.train(
-                        &aggregate,
-                        previous.as_deref(),
-                        &dir,
-                        &config.budget,
-                        config.seed ^ u64::from(k).wrapping_mul(0x9e37_79b9),
-                        &mut |p| progress(Progress::Batch(p)),
-                    )?;
-                    timings.training_s += report.seconds;
-                    Some(report)
-                }
+                let agent = match k {
+                    0 => None,
+                    _ => Some(learner.controller(&weights_dir(options.out, k - 1))?),
+                };
+                let flown = fly_unit(config, options, camera, world, map, k, agent, progress)?;
+                let t = Instant::now();
+                dataset::write_chunk(&path, &flown.0, &flown.1)?;
+                let mut header = flown.0;
+                header.timings.io_s += t.elapsed().as_secs_f64();
+                timings.add(&header.timings);
+                (header, flown.1)
             };
-            if let Some(r) = &training {
-                write_json(&report_path, r)?;
-            }
-            let report = IterationReport {
-                iteration: k,
-                combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
-                maps,
-                new_samples,
-                total_samples: total,
-                training,
-                timings,
-            };
-            progress(Progress::Iteration(&report));
-            reports.push(report);
-            write_metrics(options.out, &reports)?;
+            new_samples += chunk.1.len();
+            maps.push((map.clone(), combine(&chunk.0.flights)));
+            aggregate.push(chunk.1);
         }
-        Ok(reports)
-    })
+        let total: usize = aggregate.iter().map(Vec::len).sum();
+        let dir = weights_dir(options.out, k);
+        let report_path = dir.join("train.json");
+        let training = if dir.join(config.controller.weights_file()).exists() {
+            progress(Progress::Training {
+                iteration: k,
+                samples: total,
+                resumed: true,
+            });
+            std::fs::read(&report_path)
+                .ok()
+                .and_then(|b| serde_json::from_slice(&b).ok())
+        } else {
+            progress(Progress::Training {
+                iteration: k,
+                samples: total,
+                resumed: false,
+            });
+            let previous = (k > 0).then(|| weights_dir(options.out, k - 1));
+            if let (Some(prev), 0) = (&previous, new_samples) {
+                // Nothing new to learn from: retraining would only drift the policy.
+                learner.keep(prev, &dir)?;
+                Some(TrainReport {
+                    samples: total,
+                    loss: None,
+                    seconds: 0.0,
+                })
+            } else {
+                let report = learner.train(
+                    &aggregate,
+                    previous.as_deref(),
+                    &dir,
+                    &config.budget,
+                    config.seed ^ u64::from(k).wrapping_mul(0x9e37_79b9),
+                    &mut |p| progress(Progress::Batch(p)),
+                )?;
+                timings.training_s += report.seconds;
+                Some(report)
+            }
+        };
+        if let Some(r) = &training {
+            write_json(&report_path, r)?;
+        }
+        let report = IterationReport {
+            iteration: k,
+            combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
+            maps,
+            new_samples,
+            total_samples: total,
+            training,
+            timings,
+        };
+        progress(Progress::Iteration(&report));
+        reports.push(report);
+        write_metrics(options.out, &reports)?;
+    }
+    Ok(reports)
 }
 
 /// Checks the output folder: a new run needs it free of runs, a resumed one needs the same
@@ -396,11 +403,6 @@ fn fly_unit(
     };
     let mut recorder = match options.record {
         true => {
-            let dir = options.out.join("recordings");
-            std::fs::create_dir_all(&dir).map_err(|e| DaggerError::Io {
-                path: dir.clone(),
-                reason: e.to_string(),
-            })?;
             let topdown = camera.topdown(world, 2048)?;
             let spec = FlightFileSpec {
                 id: &id,
@@ -414,7 +416,10 @@ fn fly_unit(
                 hfov_deg: camera.params().hfov_deg,
             };
             Some(FlightFile::create(
-                &dir.join(format!("iter-{k}-{map}.rrd")),
+                &options
+                    .out
+                    .join("recordings")
+                    .join(format!("iter-{k}-{map}.rrd")),
                 &spec,
             )?)
         }

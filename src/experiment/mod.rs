@@ -107,70 +107,82 @@ pub fn run_study(
     progress: &mut (dyn FnMut(StudyProgress<'_>) + Send),
 ) -> Result<Option<PathBuf>, StudyError> {
     crate::threads::on_one_rayon_thread(|| {
-        let study = StudyFile {
-            scale: scale.clone(),
-            shard,
-        };
-        let study_path = out.join("study.json");
-        if study_path.exists() {
-            let stored: StudyFile = read_json(&study_path)?;
-            if stored != study {
-                return Err(StudyError::Mismatch(format!(
-                    "{} holds a study of another scale or shard ({} {:?}); choose another --out",
-                    out.display(),
-                    stored.scale.name,
-                    stored.shard
-                )));
-            }
-        } else {
-            write_json(&study_path, &study)?;
-        }
-        let all = scale.units();
-        let mine: Vec<&String> = all
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
-            .map(|(_, u)| u)
-            .collect();
-        for (i, name) in mine.iter().enumerate() {
-            let path = result_path(out, name);
-            let done = path.exists();
-            progress(StudyProgress::Unit {
-                name,
-                index: i + 1,
-                count: mine.len(),
-                done,
-            });
-            if done {
-                continue;
-            }
-            let dir = path.parent().expect("units/NAME").to_path_buf();
-            let started = Instant::now();
-            let mut on_step = || progress(StudyProgress::Step);
-            let mut cx = UnitContext {
-                scale,
-                dir: &dir,
-                record,
-                encoder,
-                camera,
-                on_step: &mut on_step,
-            };
-            let result = run_unit(name, &mut cx).map_err(|source| StudyError::Unit {
-                unit: name.to_string(),
-                source: Box::new(source),
-            })?;
-            write_json(
-                &dir.join("timing.json"),
-                &serde_json::json!({ "wall_s": started.elapsed().as_secs_f64() }),
-            )?;
-            write_json(&path, &result)?;
-        }
-        if mine.len() == all.len() {
-            let results = read_results(out, &all)?;
-            return Ok(Some(write_report(scale, &results, out)?));
-        }
-        Ok(None)
+        run_here(scale, shard, out, record, encoder, camera, progress)
     })
+}
+
+fn run_here(
+    scale: &Scale,
+    shard: Option<Shard>,
+    out: &Path,
+    record: bool,
+    encoder: &Path,
+    camera: &mut Camera,
+    progress: &mut (dyn FnMut(StudyProgress<'_>) + Send),
+) -> Result<Option<PathBuf>, StudyError> {
+    let study = StudyFile {
+        scale: scale.clone(),
+        shard,
+    };
+    let study_path = out.join("study.json");
+    if study_path.exists() {
+        let stored: StudyFile = read_json(&study_path)?;
+        if stored != study {
+            return Err(StudyError::Mismatch(format!(
+                "{} holds a study of another scale or shard ({} {:?}); choose another --out",
+                out.display(),
+                stored.scale.name,
+                stored.shard
+            )));
+        }
+    } else {
+        write_json(&study_path, &study)?;
+    }
+    let all = scale.units();
+    let mine: Vec<&String> = all
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+        .map(|(_, u)| u)
+        .collect();
+    for (i, name) in mine.iter().enumerate() {
+        let path = result_path(out, name);
+        let done = path.exists();
+        progress(StudyProgress::Unit {
+            name,
+            index: i + 1,
+            count: mine.len(),
+            done,
+        });
+        if done {
+            continue;
+        }
+        let dir = path.parent().expect("units/NAME").to_path_buf();
+        let started = Instant::now();
+        let mut on_step = || progress(StudyProgress::Step);
+        let mut cx = UnitContext {
+            scale,
+            dir: &dir,
+            record,
+            encoder,
+            camera,
+            on_step: &mut on_step,
+        };
+        let result = run_unit(name, &mut cx).map_err(|source| StudyError::Unit {
+            unit: name.to_string(),
+            source: Box::new(source),
+        })?;
+        write_json(
+            &dir.join("timing.json"),
+            &serde_json::json!({ "wall_s": started.elapsed().as_secs_f64() }),
+        )?;
+        write_json(&path, &result)?;
+    }
+    if mine.len() == all.len() {
+        let results = read_results(out, &all)?;
+        return Ok(Some(write_report(scale, &results, out)?));
+    }
+    Ok(None)
 }
 
 /// Merges shard folders into `out`: checks they ran the same scale and, together, every

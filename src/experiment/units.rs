@@ -345,10 +345,6 @@ impl Tester<'_> {
         };
         let mut recorder = match &self.record_dir {
             Some(dir) => {
-                std::fs::create_dir_all(dir).map_err(|e| DaggerError::Io {
-                    path: dir.clone(),
-                    reason: e.to_string(),
-                })?;
                 let topdown = self.camera.topdown(world, 2048)?;
                 let spec = FlightFileSpec {
                     id: &name,

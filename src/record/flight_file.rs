@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{FlightRecorder, RecordError, RrdFile, Views, flight_blueprint, log_map};
+use super::{FlightRecorder, OutputError, RecordError, RrdFile, Views, flight_blueprint, log_map};
 use crate::camera::Frame;
 use crate::episode::Summary;
 use crate::world::World;
@@ -33,11 +33,18 @@ pub struct FlightFileSpec<'a, M: Serialize> {
 }
 
 impl FlightFile {
-    /// Creates `path` with the layout and the map, ready for the flight's steps.
+    /// Creates `path` (and its folder) with the layout and the map, ready for the
+    /// flight's steps.
     pub fn create<M: Serialize>(
         path: &Path,
         spec: &FlightFileSpec<'_, M>,
     ) -> Result<Self, RecordError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| OutputError {
+                path: path.to_path_buf(),
+                reason: format!("creating folder '{}': {e}", dir.display()),
+            })?;
+        }
         let file = RrdFile::create(path, flight_blueprint(spec.id, spec.views))?;
         log_map(&file.stream, spec.world, spec.topdown)?;
         let recorder = FlightRecorder::new(&file.stream, spec.id, spec.meta, spec.hfov_deg)?;
