@@ -320,6 +320,123 @@ impl PackedLinear {
     }
 }
 
+impl PackedLinear {
+    /// The gradient at the input of the last `run`, given that run's `out` and the gradient
+    /// `grad_out` at it (through the ReLU, if any): `Wᵀ · (grad_out ⊙ [out > 0])`, in the
+    /// input's layout (HWC for a layer packed from a map).
+    pub(crate) fn input_gradient(&self, out: &[f32], grad_out: &[f32]) -> Vec<f32> {
+        let g: Vec<f32> = grad_out
+            .iter()
+            .zip(out)
+            .map(|(&g, &o)| if self.relu && o <= 0.0 { 0.0 } else { g })
+            .collect();
+        self.w
+            .chunks_exact(self.n_out)
+            .map(|row| row.iter().zip(&g).map(|(w, g)| w * g).sum())
+            .collect()
+    }
+}
+
+/// A 2-D transposed convolution (square kernel, zero padding, no output padding) packed
+/// for HWC images: the weights as a `c_in × (k·k·c_out)` matrix, so that one product gives
+/// every input pixel's contribution to its `k × k` output patch, then summed in place
+/// ("col2im").
+pub(crate) struct PackedTransposedConv {
+    c_out: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+    relu: bool,
+    w: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl PackedTransposedConv {
+    /// Packs candle's `deconv` (weight `c_in × c_out × k × k`), optionally followed by a ReLU.
+    pub(crate) fn new(deconv: &candle_nn::ConvTranspose2d, relu: bool) -> Result<Self> {
+        let (c_in, c_out, k, k2) = deconv.weight().dims4()?;
+        let cfg = deconv.config();
+        if k != k2 || cfg.dilation != 1 || cfg.output_padding != 0 {
+            candle_core::bail!("square, undilated transposed convolutions only");
+        }
+        let src = deconv.weight().flatten_all()?.to_vec1::<f32>()?;
+        let mut w = vec![0.0; c_in * k * k * c_out];
+        for ci in 0..c_in {
+            for co in 0..c_out {
+                for kk in 0..k * k {
+                    w[(ci * k * k + kk) * c_out + co] = src[(ci * c_out + co) * k * k + kk];
+                }
+            }
+        }
+        Ok(Self {
+            c_out,
+            k,
+            stride: cfg.stride,
+            pad: cfg.padding,
+            relu,
+            w,
+            bias: match deconv.bias() {
+                Some(b) => b.to_vec1::<f32>()?,
+                None => vec![0.0; c_out],
+            },
+        })
+    }
+
+    /// Output height and width for an `h × w` input.
+    pub(crate) fn out_size(&self, h: usize, w: usize) -> (usize, usize) {
+        (
+            (h - 1) * self.stride + self.k - 2 * self.pad,
+            (w - 1) * self.stride + self.k - 2 * self.pad,
+        )
+    }
+
+    /// Transposed-convolves the HWC `input` (`h × w × c_in`) into `out`
+    /// (`oh × ow × c_out`), using `col` as scratch.
+    pub(crate) fn run(
+        &self,
+        input: &[f32],
+        (h, w): (usize, usize),
+        col: &mut Vec<f32>,
+        out: &mut Vec<f32>,
+        par: Parallelism,
+    ) {
+        let (oh, ow) = self.out_size(h, w);
+        let (k, c) = (self.k, self.c_out);
+        let patch = k * k * c;
+        let c_in = self.w.len() / patch;
+        col.clear();
+        col.resize(h * w * patch, 0.0);
+        matmul_add((h * w, patch, c_in), col, input, &self.w, par);
+        out.clear();
+        for _ in 0..oh * ow {
+            out.extend_from_slice(&self.bias);
+        }
+        for iy in 0..h {
+            for ix in 0..w {
+                let src = &col[(iy * w + ix) * patch..][..patch];
+                for ky in 0..k {
+                    let oy = (iy * self.stride + ky) as isize - self.pad as isize;
+                    if oy < 0 || oy >= oh as isize {
+                        continue;
+                    }
+                    for kx in 0..k {
+                        let ox = (ix * self.stride + kx) as isize - self.pad as isize;
+                        if ox < 0 || ox >= ow as isize {
+                            continue;
+                        }
+                        let dst = &mut out[(oy as usize * ow + ox as usize) * c..][..c];
+                        let add = &src[(ky * k + kx) * c..][..c];
+                        dst.iter_mut().zip(add).for_each(|(d, a)| *d += a);
+                    }
+                }
+            }
+        }
+        if self.relu {
+            out.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
+    }
+}
+
 /// Reusable buffers for one network's forward pass.
 #[derive(Default)]
 pub(crate) struct Scratch {
@@ -381,6 +498,51 @@ mod tests {
             for (a, b) in out.iter().zip(&want) {
                 assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
             }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn packed_transposed_conv_matches_candle() -> Result<()> {
+        let vm = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu);
+        let x = Tensor::randn(0f32, 1.0, (1, 5, 4, 6), &Device::Cpu)?;
+        for (i, (k, stride, padding)) in [(4, 2, 1), (3, 1, 1), (3, 2, 0)].into_iter().enumerate() {
+            let cfg = candle_nn::ConvTranspose2dConfig {
+                padding,
+                stride,
+                output_padding: 0,
+                dilation: 1,
+            };
+            let deconv = candle_nn::conv_transpose2d(5, 7, k, cfg, vb.pp(i))?;
+            let want = hwc(&deconv.forward(&x)?.relu()?)?;
+            let packed = PackedTransposedConv::new(&deconv, true)?;
+            let (mut col, mut out) = (Vec::new(), Vec::new());
+            packed.run(&hwc(&x)?, (4, 6), &mut col, &mut out, Parallelism::None);
+            assert_eq!(out.len(), want.len(), "k {k} stride {stride}");
+            for (a, b) in out.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn linear_input_gradient_matches_autograd() -> Result<()> {
+        let vm = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu);
+        let lin = candle_nn::linear(2 * 3 * 4, 5, vb)?;
+        let x = candle_core::Var::randn(0f32, 1.0, (1, 2, 3, 4), &Device::Cpu)?;
+        let g = Tensor::randn(0f32, 1.0, (1, 5), &Device::Cpu)?;
+        let y = lin.forward(&x.flatten_from(1)?)?.relu()?;
+        let grads = (&y * &g)?.sum_all()?.backward()?;
+        let want = hwc(grads.get(x.as_tensor()).expect("a gradient at x"))?;
+        let packed = PackedLinear::new(&lin, Some((2, 3, 4)), true)?;
+        let mut out = Vec::new();
+        packed.run(&hwc(x.as_tensor())?, &mut out, Parallelism::None);
+        let got = packed.input_gradient(&out, &values(&g)?);
+        for (a, b) in got.iter().zip(&want) {
+            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
         }
         Ok(())
     }

@@ -46,29 +46,38 @@ pub fn grad_cam_at(
     let grads = target.backward()?;
     let grad = grads
         .get(cut.as_tensor())
-        .ok_or_else(|| candle_core::Error::Msg("no gradient at the Grad-CAM map".to_string()))?
-        .flatten_all()?
-        .to_vec1::<f32>()?;
-    let maps = features.flatten_all()?.to_vec1::<f32>()?;
+        .ok_or_else(|| candle_core::Error::Msg("no gradient at the Grad-CAM map".to_string()))?;
+    let hwc = |t: &Tensor| t.permute((0, 2, 3, 1))?.flatten_all()?.to_vec1::<f32>();
+    let coarse = cam_from_gradient(&hwc(features)?, &hwc(grad)?, (h, w, c));
+    Ok((coarse, yaw_rate_dps))
+}
+
+/// The Grad-CAM map from an HWC feature map `maps` (`h × w × c`) and the gradient of the
+/// explained output at it, `grad` (same layout): the ReLU of the channels weighted by their
+/// mean gradients, divided by its maximum (all zeros when nothing is positive).
+pub fn cam_from_gradient(maps: &[f32], grad: &[f32], (h, w, c): (usize, usize, usize)) -> Heatmap {
     let plane = h * w;
-    let mut cam = vec![0.0f32; plane];
-    for ch in 0..c {
-        let g = &grad[ch * plane..][..plane];
-        let weight = g.iter().sum::<f32>() / plane as f32;
-        for (v, a) in cam.iter_mut().zip(&maps[ch * plane..][..plane]) {
-            *v += weight * a;
-        }
+    let mut weights = vec![0.0f32; c];
+    for px in grad.chunks_exact(c).take(plane) {
+        weights
+            .iter_mut()
+            .zip(px)
+            .for_each(|(w, g)| *w += g / plane as f32);
     }
+    let mut cam: Vec<f32> = maps
+        .chunks_exact(c)
+        .take(plane)
+        .map(|px| px.iter().zip(&weights).map(|(a, w)| a * w).sum::<f32>())
+        .collect();
     let max = cam.iter().fold(0.0f32, |m, &v| m.max(v));
     for v in &mut cam {
         *v = if max > 0.0 { v.max(0.0) / max } else { 0.0 };
     }
-    let coarse = Heatmap {
+    Heatmap {
         width: w as u32,
         height: h as u32,
         values: cam,
-    };
-    Ok((coarse, yaw_rate_dps))
+    }
 }
 
 /// `map` resized to `width × height` by bilinear interpolation (pixel centres aligned, edges

@@ -79,8 +79,9 @@ impl MlpHead {
             fc2: PackedLinear::new(&self.fc2, None, true)?,
             out: PackedLinear::new(&self.out, None, false)?,
             output_scale_dps: self.output_scale_dps,
-            a: Vec::new(),
-            b: Vec::new(),
+            a1: Vec::new(),
+            a2: Vec::new(),
+            y: Vec::new(),
         })
     }
 }
@@ -101,24 +102,33 @@ impl Network for MlpHead {
     }
 }
 
-/// The head packed for batch-1 inference (one thread: it is tiny).
+/// The head packed for batch-1 inference (one thread: it is tiny). It keeps the last
+/// pass's activations for `input_gradient`.
 pub struct MlpHeadFast {
     fc1: PackedLinear,
     fc2: PackedLinear,
     out: PackedLinear,
     output_scale_dps: f32,
-    a: Vec<f32>,
-    b: Vec<f32>,
+    a1: Vec<f32>,
+    a2: Vec<f32>,
+    y: Vec<f32>,
 }
 
 impl MlpHeadFast {
     /// The yaw rate for one latent mean, deg/s.
     pub fn forward(&mut self, z: &[f32]) -> f32 {
         let par = fast::parallelism(1);
-        self.fc1.run(z, &mut self.a, par);
-        self.fc2.run(&self.a, &mut self.b, par);
-        self.out.run(&self.b, &mut self.a, par);
-        self.a.first().map_or(0.0, |y| y * self.output_scale_dps)
+        self.fc1.run(z, &mut self.a1, par);
+        self.fc2.run(&self.a1, &mut self.a2, par);
+        self.out.run(&self.a2, &mut self.y, par);
+        self.y.first().map_or(0.0, |y| y * self.output_scale_dps)
+    }
+
+    /// The gradient of the last `forward`'s yaw rate (deg/s) with respect to its latent.
+    pub fn input_gradient(&self) -> Vec<f32> {
+        let g = self.out.input_gradient(&self.y, &[self.output_scale_dps]);
+        let g = self.fc2.input_gradient(&self.a2, &g);
+        self.fc1.input_gradient(&self.a1, &g)
     }
 }
 
@@ -143,6 +153,13 @@ mod tests {
         {
             let got = fast.forward(row);
             assert!((got - want).abs() < 1e-3, "{got} vs {want}");
+        }
+        let z = candle_core::Var::from_tensor(&z.narrow(0, 2, 1)?)?;
+        let grads = model.net.forward(z.as_tensor())?.sum_all()?.backward()?;
+        let want = grads.get(z.as_tensor()).expect("a gradient at z");
+        let got = fast.input_gradient();
+        for (a, b) in got.iter().zip(want.flatten_all()?.to_vec1::<f32>()?) {
+            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
         }
         Ok(())
     }

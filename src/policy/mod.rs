@@ -30,7 +30,9 @@ pub use bench::{
 pub use demos::{DemoParams, Sample, collect_demos, collect_views};
 pub use e2e_controller::E2eController;
 pub use explanation::{Explanation, Heatmap};
-pub use gradcam::{GradCam, grad_cam_at, resnet8_grad_cam, upsample_bilinear, vae_grad_cam};
+pub use gradcam::{
+    GradCam, cam_from_gradient, grad_cam_at, resnet8_grad_cam, upsample_bilinear, vae_grad_cam,
+};
 pub use mlp_head::{MlpHead, MlpHeadConfig, MlpHeadFast};
 pub use net_input::{INPUT_NORMALISATION, INPUT_PX, input_frame, to_input};
 pub use registry::{CONTROLLER_NAMES, ControllerError, Loaded, assets_dir, load_controller};
@@ -39,7 +41,10 @@ pub use train::{
     Progress, TrainConfig, TrainError, encode_latents, train_e2e, train_head,
     train_head_on_latents, train_vae,
 };
-pub use vae::{BetaVae, VaeConfig, VaeEncoder, VaeEncoderFast, VaeLoss, bce_with_logits_per_image};
+pub use vae::{
+    BetaVae, VaeConfig, VaeDecoderFast, VaeEncoder, VaeEncoderFast, VaeLoss,
+    bce_with_logits_per_image,
+};
 pub use vae_controller::VaeController;
 pub use weights::{
     EpochLoss, Model, ModelMeta, Network, TrainingData, WeightsError, sha256_file, sidecar_path,

@@ -69,7 +69,9 @@ pub(crate) fn write_hwc(image: &Frame, out: &mut [f32]) {
     }
 }
 
-/// A `N × 3 × 64 × 64` tensor of values in [0, 1] (e.g. a reconstruction) as RGB8 frames.
+/// A `N × 3 × 64 × 64` tensor of values in [0, 1] (e.g. a reconstruction) as RGB8 frames:
+/// the reference the packed decoder is checked against.
+#[cfg(test)]
 pub(crate) fn to_frames(images: &Tensor) -> Result<Vec<Frame>> {
     let (n, c, h, w) = images.dims4()?;
     if c != 3 {

@@ -14,7 +14,7 @@ use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
-use super::fast::{self, PackedConv, PackedLinear, Scratch};
+use super::fast::{self, PackedConv, PackedLinear, PackedTransposedConv, Scratch};
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
 use super::weights::Network;
 use crate::camera::Frame;
@@ -130,6 +130,7 @@ impl VaeEncoder {
                 .collect::<Result<_>>()?,
             fc: PackedLinear::new(&self.fc, Some(self.map), true)?,
             mu: PackedLinear::new(&self.mu, None, false)?,
+            map: self.map,
             scratch: Scratch::default(),
             threads: 1,
         })
@@ -232,6 +233,23 @@ impl BetaVae {
         self.decoder.forward(z)
     }
 
+    /// The decoder packed for batch-1 reconstructions (repack after training).
+    pub fn pack_decoder(&self) -> Result<VaeDecoderFast> {
+        let d = &self.decoder;
+        let last = d.deconvs.len() - 1;
+        Ok(VaeDecoderFast {
+            fc1: PackedLinear::new(&d.fc1, None, true)?,
+            fc2: PackedLinear::new(&d.fc2, None, true)?,
+            deconvs: d
+                .deconvs
+                .iter()
+                .enumerate()
+                .map(|(i, deconv)| PackedTransposedConv::new(deconv, i < last))
+                .collect::<Result<_>>()?,
+            map: d.map,
+        })
+    }
+
     /// The reconstruction of a batch in [0, 1] from its latent means: `N × 3 × 64 × 64`.
     pub fn reconstruct(&self, x: &Tensor) -> Result<Tensor> {
         let (mu, _) = self.encoder.forward(x)?;
@@ -282,6 +300,7 @@ pub struct VaeEncoderFast {
     convs: Vec<PackedConv>,
     fc: PackedLinear,
     mu: PackedLinear,
+    map: (usize, usize, usize),
     scratch: Scratch,
     threads: usize,
 }
@@ -307,6 +326,71 @@ impl VaeEncoderFast {
         self.fc.run(&s.a, &mut s.b, par);
         self.mu.run(&s.b, &mut s.c, par);
         &s.c
+    }
+
+    /// The last `mu` call's last convolutional map (after its ReLU), HWC `4 × 4 × 64`.
+    pub fn features(&self) -> &[f32] {
+        &self.scratch.a
+    }
+
+    /// The last convolutional map's height, width and channels.
+    pub fn map_hwc(&self) -> (usize, usize, usize) {
+        let (c, h, w) = self.map;
+        (h, w, c)
+    }
+
+    /// The last `mu` call's μ.
+    pub fn last_mu(&self) -> &[f32] {
+        &self.scratch.c
+    }
+
+    /// The gradient at `features` of a function of μ whose gradient at the last `mu` call's
+    /// μ is `grad_mu`; HWC like the map.
+    pub fn feature_gradient(&self, grad_mu: &[f32]) -> Vec<f32> {
+        let s = &self.scratch;
+        let grad_hidden = self.mu.input_gradient(&s.c, grad_mu);
+        self.fc.input_gradient(&s.b, &grad_hidden)
+    }
+}
+
+/// The decoder packed for batch-1 inference (see `fast`): latent → 64×64 image.
+pub struct VaeDecoderFast {
+    fc1: PackedLinear,
+    fc2: PackedLinear,
+    deconvs: Vec<PackedTransposedConv>,
+    map: (usize, usize, usize),
+}
+
+impl VaeDecoderFast {
+    /// The image decoded from latent `z`, through the final sigmoid, as 8-bit RGB.
+    pub fn reconstruct(&self, z: &[f32]) -> Frame {
+        let par = fast::parallelism(1);
+        let (mut a, mut b, mut col) = (Vec::new(), Vec::new(), Vec::new());
+        self.fc1.run(z, &mut a, par);
+        self.fc2.run(&a, &mut b, par);
+        // fc2 gives the map channels first (candle's reshape); the packed layers read HWC.
+        let (c, h, w) = self.map;
+        a.clear();
+        a.extend(
+            (0..h * w)
+                .flat_map(|p| (0..c).map(move |ch| ch * h * w + p))
+                .map(|i| b[i]),
+        );
+        let mut hw = (h, w);
+        for deconv in &self.deconvs {
+            deconv.run(&a, hw, &mut col, &mut b, par);
+            hw = deconv.out_size(hw.0, hw.1);
+            std::mem::swap(&mut a, &mut b);
+        }
+        let rgb = a
+            .iter()
+            .map(|&l| (255.0 / (1.0 + (-l).exp())).round().clamp(0.0, 255.0) as u8)
+            .collect();
+        Frame {
+            width: hw.1 as u32,
+            height: hw.0 as u32,
+            rgb,
+        }
     }
 }
 
@@ -338,9 +422,18 @@ mod tests {
             .forward(&net_input::to_batch(&frames, &[0, 1])?)?;
         let want = mu.to_vec2::<f32>()?;
         let mut fast = vae.encoder().pack()?;
-        for (frame, want) in frames.iter().zip(want) {
-            for (a, b) in fast.mu(frame).iter().zip(&want) {
+        let decoder = vae.pack_decoder()?;
+        let recon =
+            net_input::to_frames(&vae.reconstruct(&net_input::to_batch(&frames, &[0, 1])?)?)?;
+        for ((frame, want), recon) in frames.iter().zip(want).zip(recon) {
+            let mu = fast.mu(frame).to_vec();
+            for (a, b) in mu.iter().zip(&want) {
                 assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+            }
+            let got = decoder.reconstruct(&mu);
+            assert_eq!((got.width, got.height), (64, 64));
+            for (a, b) in got.rgb.iter().zip(&recon.rgb) {
+                assert!(a.abs_diff(*b) <= 1, "reconstruction {a} vs {b}");
             }
         }
         Ok(())

@@ -1,17 +1,20 @@
 //! The VAE-based controller (paper, section 3.2.3, Fig. 8): the camera frame resized to
 //! 64×64, the frozen β-VAE encoder's latent mean, the MLP head's yaw rate, clamped to the
-//! command limit. Commands run on the packed batch-1 path (`VaeEncoderFast`,
-//! `MlpHeadFast`); the explanation (Grad-CAM and the decoder's reconstruction) on candle,
-//! on demand.
+//! command limit. Commands and their explanations run on the packed batch-1 path
+//! (`VaeEncoderFast`, `MlpHeadFast`, `VaeDecoderFast`): Grad-CAM from the last command's
+//! activations, backpropagated by hand through the head and the encoder's dense layers
+//! (`gradcam::vae_grad_cam` is the same on candle's autograd), and the decoder's
+//! reconstruction of the latent mean, both on demand.
 
 use std::path::Path;
 use std::time::Instant;
 
+use super::Heatmap;
 use super::e2e_controller::{LastFrame, clamp_command};
-use super::gradcam::{GradCam, vae_grad_cam};
+use super::gradcam::{GradCam, cam_from_gradient, upsample_bilinear};
 use super::mlp_head::{MlpHead, MlpHeadFast};
 use super::net_input;
-use super::vae::{BetaVae, VaeEncoderFast};
+use super::vae::{BetaVae, VaeDecoderFast, VaeEncoderFast};
 use super::weights::{Model, WeightsError};
 use super::{Controller, Explanation, Observation};
 use crate::camera::Frame;
@@ -22,6 +25,9 @@ pub struct VaeController {
     head: Model<MlpHead>,
     encoder: VaeEncoderFast,
     head_fast: MlpHeadFast,
+    decoder: VaeDecoderFast,
+    /// The head's output for the last frame, before the clamp, deg/s.
+    raw_dps: f32,
     /// Command limit, deg/s (default: 45, the paper's).
     pub max_yaw_rate_dps: f32,
     last: Option<LastFrame>,
@@ -32,11 +38,14 @@ impl VaeController {
     pub fn new(vae: Model<BetaVae>, head: Model<MlpHead>) -> candle_core::Result<Self> {
         let encoder = vae.net.encoder().pack()?;
         let head_fast = head.net.pack()?;
+        let decoder = vae.net.pack_decoder()?;
         Ok(Self {
             vae,
             head,
             encoder,
             head_fast,
+            decoder,
+            raw_dps: 0.0,
             max_yaw_rate_dps: 45.0,
             last: None,
         })
@@ -88,29 +97,36 @@ impl VaeController {
     }
 
     /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
-    pub fn grad_cam(&self) -> Option<candle_core::Result<GradCam>> {
+    pub fn grad_cam(&self) -> Option<GradCam> {
         let last = self.last.as_ref()?;
-        Some(vae_grad_cam(
-            self.vae.net.encoder(),
-            &self.head.net,
-            &last.input,
-            last.frame_size,
-        ))
+        let coarse = self.coarse_cam();
+        let (px, (fw, fh)) = (net_input::INPUT_PX as u32, last.frame_size);
+        Some(GradCam {
+            input: upsample_bilinear(&coarse, px, px),
+            frame: upsample_bilinear(&coarse, fw, fh),
+            coarse,
+            yaw_rate_dps: self.raw_dps,
+        })
+    }
+
+    /// The 4×4 Grad-CAM map of the last command: the gradient of the head's output (of its
+    /// negation for a left turn) at the encoder's last convolutional map.
+    fn coarse_cam(&self) -> Heatmap {
+        let sign = if self.raw_dps < 0.0 { -1.0 } else { 1.0 };
+        let grad_mu: Vec<f32> = self
+            .head_fast
+            .input_gradient()
+            .iter()
+            .map(|g| sign * g)
+            .collect();
+        let grad = self.encoder.feature_gradient(&grad_mu);
+        cam_from_gradient(self.encoder.features(), &grad, self.encoder.map_hwc())
     }
 
     /// The β-VAE's reconstruction of the last frame's 64×64 input (from the latent mean).
-    pub fn reconstruction(&self) -> Option<candle_core::Result<Frame>> {
-        let last = self.last.as_ref()?;
-        let rebuild = || {
-            let x = self
-                .vae
-                .net
-                .reconstruct(&net_input::to_input(&last.input)?)?;
-            net_input::to_frames(&x)?
-                .pop()
-                .ok_or_else(|| candle_core::Error::Msg("empty reconstruction".to_string()))
-        };
-        Some(rebuild())
+    pub fn reconstruction(&self) -> Option<Frame> {
+        self.last.as_ref()?;
+        Some(self.decoder.reconstruct(self.encoder.last_mu()))
     }
 }
 
@@ -125,7 +141,7 @@ impl Controller for VaeController {
         let Some(frame) = obs.frame else { return 0.0 };
         let start = Instant::now();
         let input = net_input::input_frame(frame);
-        let yaw_rate_dps = {
+        self.raw_dps = {
             let mu = self.encoder.mu(&input);
             self.head_fast.forward(mu)
         };
@@ -134,7 +150,7 @@ impl Controller for VaeController {
             frame_size: (frame.width, frame.height),
             processing_ms: start.elapsed().as_secs_f32() * 1e3,
         });
-        clamp_command(yaw_rate_dps, self.max_yaw_rate_dps)
+        clamp_command(self.raw_dps, self.max_yaw_rate_dps)
     }
 
     fn reset(&mut self) {
@@ -149,11 +165,12 @@ impl Controller for VaeController {
     /// at the frame's size) and the reconstruction.
     fn explain(&self) -> Option<Explanation> {
         let last = self.last.as_ref()?;
+        let px = net_input::INPUT_PX as u32;
         Some(Explanation {
             processing_ms: last.processing_ms,
-            attention: self.grad_cam().and_then(Result::ok).map(|g| g.input),
+            attention: Some(upsample_bilinear(&self.coarse_cam(), px, px)),
             input: Some(last.input.clone()),
-            reconstruction: self.reconstruction().and_then(Result::ok),
+            reconstruction: self.reconstruction(),
         })
     }
 }
@@ -162,6 +179,7 @@ impl Controller for VaeController {
 mod tests {
     use super::*;
     use crate::policy::bench::synthetic_frames;
+    use crate::policy::gradcam::vae_grad_cam;
     use crate::policy::mlp_head::MlpHeadConfig;
     use crate::policy::vae::VaeConfig;
 
@@ -192,6 +210,25 @@ mod tests {
             (recon.width, recon.height, recon.rgb.len()),
             (64, 64, 64 * 64 * 3)
         );
+        // The packed explanation is the autograd one.
+        let (vae, head) = (c.vae(), c.head());
+        let want = vae_grad_cam(
+            vae.net.encoder(),
+            &head.net,
+            &net_input::input_frame(&frames[0]),
+            (320, 240),
+        )?;
+        let got = c
+            .grad_cam()
+            .ok_or_else(|| candle_core::Error::Msg("no Grad-CAM".into()))?;
+        assert!((got.yaw_rate_dps - want.yaw_rate_dps).abs() < 1e-3);
+        for (a, b) in got.coarse.values.iter().zip(&want.coarse.values) {
+            assert!((a - b).abs() < 1e-3, "Grad-CAM {a} vs {b}");
+        }
+        let want = net_input::to_frames(&vae.net.reconstruct(&x)?)?;
+        for (a, b) in recon.rgb.iter().zip(&want[0].rgb) {
+            assert!(a.abs_diff(*b) <= 1, "reconstruction {a} vs {b}");
+        }
         c.max_yaw_rate_dps = 1e-6;
         assert!(c.command(&obs).abs() <= 1e-6);
         c.reset();

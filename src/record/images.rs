@@ -5,7 +5,6 @@ use std::sync::mpsc;
 use std::thread::JoinHandle;
 
 use image::ImageEncoder;
-use image::codecs::jpeg::JpegEncoder;
 use image::codecs::png::PngEncoder;
 use rerun::{EncodedImage, RecordingStream, Transform3D};
 
@@ -125,14 +124,17 @@ impl ImageWriter {
 
 /// JPEG bytes of a frame.
 pub fn jpeg(frame: &Frame) -> Result<Vec<u8>, RecordError> {
+    let too_large = || {
+        RecordError::Encode(format!(
+            "a {}×{} frame is too large for JPEG",
+            frame.width, frame.height
+        ))
+    };
+    let width = u16::try_from(frame.width).map_err(|_| too_large())?;
+    let height = u16::try_from(frame.height).map_err(|_| too_large())?;
     let mut out = Vec::with_capacity(16 * 1024);
-    JpegEncoder::new_with_quality(&mut out, FRAME_JPEG_QUALITY)
-        .write_image(
-            &frame.rgb,
-            frame.width,
-            frame.height,
-            image::ExtendedColorType::Rgb8,
-        )
+    jpeg_encoder::Encoder::new(&mut out, FRAME_JPEG_QUALITY)
+        .encode(&frame.rgb, width, height, jpeg_encoder::ColorType::Rgb)
         .map_err(|e| RecordError::Encode(format!("a frame: {e}")))?;
     Ok(out)
 }
