@@ -23,36 +23,42 @@ pub fn downsample(frame: &Frame, width: u32, height: u32) -> Frame {
     }
     let cols = weights(frame.width, width);
     let rows = weights(frame.height, height);
-    let src_w = frame.width as usize;
-    // Horizontal pass into floats, then vertical pass.
-    let mut wide = vec![0.0f32; frame.height as usize * width as usize * 3];
-    for y in 0..frame.height as usize {
-        for (ox, taps) in cols.iter().enumerate() {
+    let (src_w, out_w) = (frame.width as usize * 3, width as usize * 3);
+    // Horizontal pass into floats, then vertical pass, each weighted sum taken over the taps
+    // in order (the vertical one a whole row at a time, which vectorises).
+    let mut wide = vec![0.0f32; frame.height as usize * out_w];
+    let mut row_f = vec![0.0f32; src_w];
+    for (src, out) in frame
+        .rgb
+        .chunks_exact(src_w)
+        .zip(wide.chunks_exact_mut(out_w))
+    {
+        row_f
+            .iter_mut()
+            .zip(src)
+            .for_each(|(f, &v)| *f = f32::from(v));
+        for (o, taps) in out.chunks_exact_mut(3).zip(&cols) {
             let mut acc = [0.0f32; 3];
             for &(sx, w) in taps {
-                let i = (y * src_w + sx) * 3;
-                for (a, &v) in acc.iter_mut().zip(&frame.rgb[i..i + 3]) {
-                    *a += w * v as f32;
+                let p = &row_f[sx * 3..sx * 3 + 3];
+                for c in 0..3 {
+                    acc[c] += w * p[c];
                 }
             }
-            wide[(y * width as usize + ox) * 3..][..3].copy_from_slice(&acc);
+            o.copy_from_slice(&acc);
         }
     }
-    let mut rgb = vec![0u8; (width * height * 3) as usize];
-    for (oy, taps) in rows.iter().enumerate() {
-        for ox in 0..width as usize {
-            let mut acc = [0.0f32; 3];
-            for &(sy, w) in taps {
-                let i = (sy * width as usize + ox) * 3;
-                for c in 0..3 {
-                    acc[c] += w * wide[i + c];
-                }
-            }
-            let o = (oy * width as usize + ox) * 3;
-            for c in 0..3 {
-                rgb[o + c] = acc[c].round().clamp(0.0, 255.0) as u8;
-            }
+    let mut rgb = vec![0u8; height as usize * out_w];
+    let mut acc = vec![0.0f32; out_w];
+    for (out, taps) in rgb.chunks_exact_mut(out_w).zip(&rows) {
+        acc.fill(0.0);
+        for &(sy, w) in taps {
+            let src = &wide[sy * out_w..][..out_w];
+            acc.iter_mut().zip(src).for_each(|(a, &v)| *a += w * v);
         }
+        out.iter_mut()
+            .zip(&acc)
+            .for_each(|(o, a)| *o = a.round().clamp(0.0, 255.0) as u8);
     }
     Frame { width, height, rgb }
 }

@@ -19,7 +19,8 @@ pub enum BenchCommand {
     /// Camera frames per second at 320×240, including readback, and the adapter.
     Camera(CameraArgs),
     /// Processing time per frame of each shipped controller (resizing and, for ridge, the
-    /// features included), on one thread and on all, mean ± std.
+    /// features included), on one thread and on all, mean ± std; for the two networks also
+    /// the network alone on frames already 64×64 (as onnxruntime is timed).
     Controllers(ControllersArgs),
     /// Wall time of one DAgger iteration per controller (demonstrations, then one agent
     /// iteration on the maps), split into rendering, features, inference, simulation,
@@ -191,6 +192,7 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
     };
     let assets = rivernav::policy::assets_dir();
     let frames = synthetic_frames();
+    let small: Vec<_> = frames.iter().map(rivernav::policy::input_frame).collect();
     let mut rows = Vec::new();
     for (threads, label) in [(1, "one"), (0, "all")] {
         let mut ridge =
@@ -207,7 +209,14 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
             [("ridge", &mut ridge), ("e2e", &mut e2e), ("vae", &mut vae)];
         for (name, c) in all {
             let s = bench_controller(c, &frames, a.iterations);
-            rows.push(json!({"controller": name, "threads": label, "mean_ms": s.mean_ms, "std_ms": s.std_ms, "frames": a.iterations}));
+            let mut row = json!({"controller": name, "threads": label, "mean_ms": s.mean_ms, "std_ms": s.std_ms, "frames": a.iterations});
+            if name != "ridge" {
+                // The network alone, as onnxruntime is timed: frames already 64×64.
+                let n = bench_controller(c, &small, a.iterations);
+                row["network_mean_ms"] = json!(n.mean_ms);
+                row["network_std_ms"] = json!(n.std_ms);
+            }
+            rows.push(row);
         }
     }
     let training = training_throughput(a.train_images)?;
@@ -230,16 +239,20 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
             println!("training {net}: {ips:.0} images/s (batch 64, all threads)");
         }
         println!(
-            "{:>6} {:>8} {:>10} {:>8}",
-            "ctrl", "threads", "mean ms", "std ms"
+            "{:>6} {:>8} {:>10} {:>8} {:>14}",
+            "ctrl", "threads", "mean ms", "std ms", "network ms"
         );
         for r in &rows {
+            let network = r["network_mean_ms"]
+                .as_f64()
+                .map_or("-".to_string(), |v| format!("{v:.3}"));
             println!(
-                "{:>6} {:>8} {:>10.3} {:>8.3}",
+                "{:>6} {:>8} {:>10.3} {:>8.3} {:>14}",
                 r["controller"].as_str().unwrap_or(""),
                 r["threads"].as_str().unwrap_or(""),
                 r["mean_ms"].as_f64().unwrap_or(f64::NAN),
-                r["std_ms"].as_f64().unwrap_or(f64::NAN)
+                r["std_ms"].as_f64().unwrap_or(f64::NAN),
+                network
             );
         }
     }
