@@ -1,11 +1,12 @@
 //! The end-to-end controller (paper, section 3.2.2, Fig. 5): the camera frame resized to
-//! 64×64, the ResNet-8's yaw rate, clamped to the command limit. Commands run on the packed
-//! batch-1 path (`ResNet8Fast`); the explanation (Grad-CAM) on candle, on demand.
+//! 64×64, the ResNet-8's yaw rate, clamped to the command limit. Commands and their
+//! explanation (Grad-CAM, from the command's own activations) run on the packed batch-1 path
+//! (`ResNet8Fast`).
 
 use std::path::Path;
 use std::time::Instant;
 
-use super::gradcam::{GradCam, resnet8_grad_cam};
+use super::gradcam::{GradCam, upsample_bilinear};
 use super::net_input;
 use super::resnet8::{ResNet8, ResNet8Fast};
 use super::weights::{Model, WeightsError};
@@ -20,6 +21,8 @@ pub(crate) struct LastFrame {
     pub frame_size: (u32, u32),
     /// Time from frame to command, resizing included, ms.
     pub processing_ms: f32,
+    /// The network's output before the clamp, deg/s.
+    pub yaw_rate_dps: f32,
 }
 
 /// `yaw_rate_dps` clamped to ±`limit`; 0 when not finite.
@@ -76,14 +79,18 @@ impl E2eController {
         self.fast.set_threads(threads);
     }
 
-    /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
-    pub fn grad_cam(&self) -> Option<candle_core::Result<GradCam>> {
+    /// Grad-CAM of the last frame commanded on, from the packed network's activations
+    /// (none since the last reset: `None`).
+    pub fn grad_cam(&self) -> Option<GradCam> {
         let last = self.last.as_ref()?;
-        Some(resnet8_grad_cam(
-            &self.model.net,
-            &last.input,
-            last.frame_size,
-        ))
+        let coarse = self.fast.grad_cam();
+        let (px, (fw, fh)) = (net_input::INPUT_PX as u32, last.frame_size);
+        Some(GradCam {
+            input: upsample_bilinear(&coarse, px, px),
+            frame: upsample_bilinear(&coarse, fw, fh),
+            coarse,
+            yaw_rate_dps: last.yaw_rate_dps,
+        })
     }
 }
 
@@ -103,6 +110,7 @@ impl Controller for E2eController {
             input,
             frame_size: (frame.width, frame.height),
             processing_ms: start.elapsed().as_secs_f32() * 1e3,
+            yaw_rate_dps,
         });
         clamp_command(yaw_rate_dps, self.max_yaw_rate_dps)
     }
@@ -121,7 +129,11 @@ impl Controller for E2eController {
         let last = self.last.as_ref()?;
         Some(Explanation {
             processing_ms: last.processing_ms,
-            attention: self.grad_cam().and_then(Result::ok).map(|g| g.input),
+            attention: Some(upsample_bilinear(
+                &self.fast.grad_cam(),
+                net_input::INPUT_PX as u32,
+                net_input::INPUT_PX as u32,
+            )),
             input: Some(last.input.clone()),
             reconstruction: None,
         })
@@ -159,7 +171,7 @@ mod tests {
         assert!(e.reconstruction.is_none());
         let cam = c
             .grad_cam()
-            .ok_or_else(|| candle_core::Error::Msg("no map".into()))??;
+            .ok_or_else(|| candle_core::Error::Msg("no map".into()))?;
         assert_eq!((cam.frame.width, cam.frame.height), (320, 240));
         c.max_yaw_rate_dps = 1e-6;
         assert!(c.command(&obs(&frames[1])).abs() <= 1e-6);

@@ -97,6 +97,23 @@ impl ChannelAffine {
     }
 }
 
+impl ChannelAffine {
+    /// The gradient at the input of the last `relu_into`, given its `out` and the gradient
+    /// `grad_out` at it.
+    pub(crate) fn relu_input_gradient(&self, out: &[f32], grad_out: &[f32]) -> Vec<f32> {
+        let c = self.scale.len();
+        out.chunks_exact(c)
+            .zip(grad_out.chunks_exact(c))
+            .flat_map(|(o, g)| {
+                o.iter()
+                    .zip(g)
+                    .zip(&self.scale)
+                    .map(|((&o, &g), &s)| if o > 0.0 { s * g } else { 0.0 })
+            })
+            .collect()
+    }
+}
+
 /// A 2-D convolution (square kernel, zero padding) packed for HWC images: the weights as a
 /// `(k·k·c_in) × c_out` matrix whose rows follow the im2col layout (ky, kx, c_in).
 pub(crate) struct PackedConv {
@@ -206,6 +223,49 @@ impl PackedConv {
         if self.relu {
             out.iter_mut().for_each(|v| *v = v.max(0.0));
         }
+    }
+
+    /// The gradient at the input (HWC `h × w × c_in`) of the last `run` on an `h × w`
+    /// input, given that run's `out` and the gradient `grad_out` at it (through the ReLU,
+    /// if any): each output pixel's gradient spread back over its input patch by the
+    /// transposed weights.
+    pub(crate) fn input_gradient(
+        &self,
+        (h, w): (usize, usize),
+        out: &[f32],
+        grad_out: &[f32],
+    ) -> Vec<f32> {
+        let (oh, ow) = self.out_size(h, w);
+        let (k, c) = (self.k, self.c_in);
+        let mut grad_in = vec![0.0f32; h * w * c];
+        let (mut patch, mut g) = (vec![0.0f32; k * k * c], vec![0.0f32; self.c_out]);
+        for (p, (o_px, g_px)) in out
+            .chunks_exact(self.c_out)
+            .zip(grad_out.chunks_exact(self.c_out))
+            .take(oh * ow)
+            .enumerate()
+        {
+            for ((g, &go), &o) in g.iter_mut().zip(g_px).zip(o_px) {
+                *g = if self.relu && o <= 0.0 { 0.0 } else { go };
+            }
+            for (v, row) in patch.iter_mut().zip(self.w.chunks_exact(self.c_out)) {
+                *v = row.iter().zip(&g).map(|(w, g)| w * g).sum();
+            }
+            let (oy, ox) = (p / ow, p % ow);
+            for ky in 0..k {
+                let iy = (oy * self.stride + ky) as isize - self.pad as isize;
+                for kx in 0..k {
+                    let ix = (ox * self.stride + kx) as isize - self.pad as isize;
+                    if iy < 0 || iy >= h as isize || ix < 0 || ix >= w as isize {
+                        continue;
+                    }
+                    let dst = &mut grad_in[(iy as usize * w + ix as usize) * c..][..c];
+                    let src = &patch[(ky * k + kx) * c..][..c];
+                    dst.iter_mut().zip(src).for_each(|(d, s)| *d += s);
+                }
+            }
+        }
+        grad_in
     }
 
     /// Fills `col` (`oh·ow × k·k·c_in`) with the input patches, zeros where they overhang.
@@ -521,6 +581,35 @@ mod tests {
             packed.run(&hwc(&x)?, (4, 6), &mut col, &mut out, Parallelism::None);
             assert_eq!(out.len(), want.len(), "k {k} stride {stride}");
             for (a, b) in out.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn conv_input_gradient_matches_autograd() -> Result<()> {
+        let vm = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vm, DType::F32, &Device::Cpu);
+        for (i, (k, stride, padding)) in [(3, 2, 1), (3, 1, 1), (1, 2, 0)].into_iter().enumerate() {
+            let cfg = Conv2dConfig {
+                padding,
+                stride,
+                ..Default::default()
+            };
+            let conv = candle_nn::conv2d(5, 7, k, cfg, vb.pp(i))?;
+            let x = candle_core::Var::randn(0f32, 1.0, (1, 5, 6, 4), &Device::Cpu)?;
+            let y = conv.forward(x.as_tensor())?.relu()?;
+            let g = Tensor::randn(0f32, 1.0, y.dims(), &Device::Cpu)?;
+            let grads = (&y * &g)?.sum_all()?.backward()?;
+            let want = hwc(grads.get(x.as_tensor()).expect("a gradient at x"))?;
+            let packed = PackedConv::new(&conv, None, true)?;
+            let (mut col, mut out) = (Vec::new(), Vec::new());
+            let input = hwc(x.as_tensor())?;
+            packed.run(&input, (6, 4), &mut col, &mut out, false, Parallelism::None);
+            let got = packed.input_gradient((6, 4), &out, &hwc(&g)?);
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(&want) {
                 assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
             }
         }

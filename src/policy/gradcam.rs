@@ -7,9 +7,12 @@
 //!
 //! The output is a signed regression, so the map shows the evidence *for the command as
 //! given*: the gradient is taken of `y` when `y ≥ 0` (turning right) and of `−y` when
-//! `y < 0`. The gradient at the map is obtained by cutting candle's graph there
+//! `y < 0`. The functions here run on candle's autograd, for any weights and batch; the
+//! gradient at the map is obtained by cutting candle's graph there
 //! (`Var::from_tensor(&features.detach())`), since `backward` keeps no intermediate
-//! gradients.
+//! gradients. The controllers explain each command with the same computation done by hand
+//! on their packed networks (`ResNet8Fast::grad_cam`, `VaeController::grad_cam`); tests
+//! check the two agree.
 
 use candle_core::{Result, Tensor, Var};
 

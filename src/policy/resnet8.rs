@@ -19,7 +19,9 @@ use candle_nn::{BatchNorm, BatchNormConfig, Conv2d, Conv2dConfig, Linear, VarBui
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::Heatmap;
 use super::fast::{self, ChannelAffine, PackedConv, PackedLinear, Scratch};
+use super::gradcam::cam_from_gradient;
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
 use super::weights::{Network, regression_output};
 use crate::camera::Frame;
@@ -224,6 +226,7 @@ impl ResNet8 {
             fc: PackedLinear::new(&self.fc, Some(self.final_map), false)?,
             output_scale_dps: self.output_scale_dps,
             scratch: Scratch::default(),
+            trace: LastBlockTrace::default(),
             threads: 1,
         })
     }
@@ -251,14 +254,33 @@ struct FastBlock {
     shortcut: PackedConv,
 }
 
+/// What the last block computed in the last `forward` (HWC maps), for Grad-CAM.
+#[derive(Default)]
+struct LastBlockTrace {
+    /// The block's input: the second block's output, the map Grad-CAM weighs.
+    input: Vec<f32>,
+    /// Its height and width.
+    hw: (usize, usize),
+    /// ReLU of the first batch norm.
+    pre: Vec<f32>,
+    /// The first convolution after the second batch norm and its ReLU.
+    mid: Vec<f32>,
+    /// The block's output after the ReLU, what the output layer reads.
+    out: Vec<f32>,
+    /// The output layer's value (the yaw rate over `output_scale_dps`).
+    y: Vec<f32>,
+}
+
 /// ResNet-8 packed for batch-1 inference (see `fast`): evaluation mode, same output as
-/// `ResNet8::forward` to float rounding.
+/// `ResNet8::forward` to float rounding. It keeps the last block's activations, so that
+/// `grad_cam` needs no second pass.
 pub struct ResNet8Fast {
     stem: PackedConv,
     blocks: Vec<FastBlock>,
     fc: PackedLinear,
     output_scale_dps: f32,
     scratch: Scratch,
+    trace: LastBlockTrace,
     threads: usize,
 }
 
@@ -280,9 +302,17 @@ impl ResNet8Fast {
         hw = self.stem.out_size(hw.0, hw.1);
         fast::max_pool2(&s.a, (hw.0, hw.1, self.stem.c_out()), &mut s.b);
         hw = (hw.0 / 2, hw.1 / 2);
-        for block in &self.blocks {
+        let t = &mut self.trace;
+        for (i, block) in self.blocks.iter().enumerate() {
+            let last = i + 1 == self.blocks.len();
             block.pre.relu_into(&s.b, &mut s.c);
             block.conv1.run(&s.c, hw, &mut s.col, &mut s.a, false, par);
+            if last {
+                t.input.clone_from(&s.b);
+                t.hw = hw;
+                t.pre.clone_from(&s.c);
+                t.mid.clone_from(&s.a);
+            }
             let out_hw = block.conv1.out_size(hw.0, hw.1);
             block
                 .conv2
@@ -295,7 +325,37 @@ impl ResNet8Fast {
         }
         s.b.iter_mut().for_each(|v| *v = v.max(0.0));
         self.fc.run(&s.b, &mut s.a, par);
+        t.out.clone_from(&s.b);
+        t.y.clone_from(&s.a);
         s.a.first().map_or(0.0, |y| y * self.output_scale_dps)
+    }
+
+    /// The coarse Grad-CAM map (4×4) of the last `forward`: the gradient of the yaw rate
+    /// (of its negation for a left turn) at the second block's output, backpropagated by
+    /// hand through the last block and the output layer (`gradcam::resnet8_grad_cam` is
+    /// the same on candle's autograd).
+    pub fn grad_cam(&self) -> Heatmap {
+        let (t, block) = (&self.trace, &self.blocks[self.blocks.len() - 1]);
+        let y = t.y.first().copied().unwrap_or(0.0);
+        let sign = if y < 0.0 { -1.0 } else { 1.0 };
+        let g_out = self
+            .fc
+            .input_gradient(&t.y, &[sign * self.output_scale_dps]);
+        // Through the ReLU before the output layer, onto the sum of the two branches.
+        let g_sum: Vec<f32> = g_out
+            .iter()
+            .zip(&t.out)
+            .map(|(&g, &o)| if o > 0.0 { g } else { 0.0 })
+            .collect();
+        let mid_hw = block.conv1.out_size(t.hw.0, t.hw.1);
+        let g_mid = block.conv2.input_gradient(mid_hw, &t.out, &g_sum);
+        let g_pre = block.conv1.input_gradient(t.hw, &t.mid, &g_mid);
+        let g_input = block.pre.relu_input_gradient(&t.pre, &g_pre);
+        let g_short = block.shortcut.input_gradient(t.hw, &t.out, &g_sum);
+        let grad: Vec<f32> = g_input.iter().zip(&g_short).map(|(a, b)| a + b).collect();
+        let (h, w) = t.hw;
+        let c = t.input.len() / (h * w).max(1);
+        cam_from_gradient(&t.input, &grad, (h, w, c))
     }
 }
 
@@ -329,6 +389,11 @@ mod tests {
                 (got - want).abs() < 1e-3 * want.abs().max(1.0),
                 "{got} vs {want}"
             );
+            // The packed Grad-CAM is the autograd one.
+            let want = crate::policy::gradcam::resnet8_grad_cam(&model.net, frame, (320, 240))?;
+            for (a, b) in fast.grad_cam().values.iter().zip(&want.coarse.values) {
+                assert!((a - b).abs() < 1e-3, "Grad-CAM {a} vs {b}");
+            }
         }
         Ok(())
     }

@@ -26,8 +26,6 @@ pub struct VaeController {
     encoder: VaeEncoderFast,
     head_fast: MlpHeadFast,
     decoder: VaeDecoderFast,
-    /// The head's output for the last frame, before the clamp, deg/s.
-    raw_dps: f32,
     /// Command limit, deg/s (default: 45, the paper's).
     pub max_yaw_rate_dps: f32,
     last: Option<LastFrame>,
@@ -45,7 +43,6 @@ impl VaeController {
             encoder,
             head_fast,
             decoder,
-            raw_dps: 0.0,
             max_yaw_rate_dps: 45.0,
             last: None,
         })
@@ -99,20 +96,20 @@ impl VaeController {
     /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
     pub fn grad_cam(&self) -> Option<GradCam> {
         let last = self.last.as_ref()?;
-        let coarse = self.coarse_cam();
+        let coarse = self.coarse_cam(last);
         let (px, (fw, fh)) = (net_input::INPUT_PX as u32, last.frame_size);
         Some(GradCam {
             input: upsample_bilinear(&coarse, px, px),
             frame: upsample_bilinear(&coarse, fw, fh),
             coarse,
-            yaw_rate_dps: self.raw_dps,
+            yaw_rate_dps: last.yaw_rate_dps,
         })
     }
 
     /// The 4×4 Grad-CAM map of the last command: the gradient of the head's output (of its
     /// negation for a left turn) at the encoder's last convolutional map.
-    fn coarse_cam(&self) -> Heatmap {
-        let sign = if self.raw_dps < 0.0 { -1.0 } else { 1.0 };
+    fn coarse_cam(&self, last: &LastFrame) -> Heatmap {
+        let sign = if last.yaw_rate_dps < 0.0 { -1.0 } else { 1.0 };
         let grad_mu: Vec<f32> = self
             .head_fast
             .input_gradient()
@@ -141,7 +138,7 @@ impl Controller for VaeController {
         let Some(frame) = obs.frame else { return 0.0 };
         let start = Instant::now();
         let input = net_input::input_frame(frame);
-        self.raw_dps = {
+        let yaw_rate_dps = {
             let mu = self.encoder.mu(&input);
             self.head_fast.forward(mu)
         };
@@ -149,8 +146,9 @@ impl Controller for VaeController {
             input,
             frame_size: (frame.width, frame.height),
             processing_ms: start.elapsed().as_secs_f32() * 1e3,
+            yaw_rate_dps,
         });
-        clamp_command(self.raw_dps, self.max_yaw_rate_dps)
+        clamp_command(yaw_rate_dps, self.max_yaw_rate_dps)
     }
 
     fn reset(&mut self) {
@@ -168,7 +166,7 @@ impl Controller for VaeController {
         let px = net_input::INPUT_PX as u32;
         Some(Explanation {
             processing_ms: last.processing_ms,
-            attention: Some(upsample_bilinear(&self.coarse_cam(), px, px)),
+            attention: Some(upsample_bilinear(&self.coarse_cam(last), px, px)),
             input: Some(last.input.clone()),
             reconstruction: self.reconstruction(),
         })
