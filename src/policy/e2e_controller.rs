@@ -83,14 +83,11 @@ impl E2eController {
     /// (none since the last reset: `None`).
     pub fn grad_cam(&self) -> Option<GradCam> {
         let last = self.last.as_ref()?;
-        let coarse = self.fast.grad_cam();
-        let (px, (fw, fh)) = (net_input::INPUT_PX as u32, last.frame_size);
-        Some(GradCam {
-            input: upsample_bilinear(&coarse, px, px),
-            frame: upsample_bilinear(&coarse, fw, fh),
-            coarse,
-            yaw_rate_dps: last.yaw_rate_dps,
-        })
+        Some(GradCam::from_coarse(
+            self.fast.grad_cam(),
+            last.yaw_rate_dps,
+            last.frame_size,
+        ))
     }
 }
 

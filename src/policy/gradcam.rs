@@ -123,14 +123,17 @@ pub fn upsample_bilinear(map: &Heatmap, width: u32, height: u32) -> Heatmap {
     }
 }
 
-/// Completes a coarse map into a `GradCam` for a camera frame of `frame_size`.
-fn finish(coarse: Heatmap, yaw_rate_dps: f32, (fw, fh): (u32, u32)) -> GradCam {
-    let px = net_input::INPUT_PX as u32;
-    GradCam {
-        input: upsample_bilinear(&coarse, px, px),
-        frame: upsample_bilinear(&coarse, fw, fh),
-        coarse,
-        yaw_rate_dps,
+impl GradCam {
+    /// The coarse map, upsampled to the network input and to a camera frame of
+    /// `frame_size`, with the output it explains.
+    pub(crate) fn from_coarse(coarse: Heatmap, yaw_rate_dps: f32, (fw, fh): (u32, u32)) -> Self {
+        let px = net_input::INPUT_PX as u32;
+        Self {
+            input: upsample_bilinear(&coarse, px, px),
+            frame: upsample_bilinear(&coarse, fw, fh),
+            coarse,
+            yaw_rate_dps,
+        }
     }
 }
 
@@ -138,7 +141,7 @@ fn finish(coarse: Heatmap, yaw_rate_dps: f32, (fw, fh): (u32, u32)) -> GradCam {
 pub fn resnet8_grad_cam(net: &ResNet8, image: &Frame, frame_size: (u32, u32)) -> Result<GradCam> {
     let features = net.gradcam_features(&net_input::to_input(image)?, false)?;
     let (coarse, y) = grad_cam_at(&features, |f| net.from_features(f, None, false))?;
-    Ok(finish(coarse, y, frame_size))
+    Ok(GradCam::from_coarse(coarse, y, frame_size))
 }
 
 /// Grad-CAM of the β-VAE encoder + MLP head for one 64×64 `image`, upsampled also to
@@ -151,7 +154,7 @@ pub fn vae_grad_cam(
 ) -> Result<GradCam> {
     let features = encoder.features(&net_input::to_input(image)?)?;
     let (coarse, y) = grad_cam_at(&features, |f| head.forward(&encoder.latent(f)?.0))?;
-    Ok(finish(coarse, y, frame_size))
+    Ok(GradCam::from_coarse(coarse, y, frame_size))
 }
 
 #[cfg(test)]

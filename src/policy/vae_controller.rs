@@ -96,14 +96,11 @@ impl VaeController {
     /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
     pub fn grad_cam(&self) -> Option<GradCam> {
         let last = self.last.as_ref()?;
-        let coarse = self.coarse_cam(last);
-        let (px, (fw, fh)) = (net_input::INPUT_PX as u32, last.frame_size);
-        Some(GradCam {
-            input: upsample_bilinear(&coarse, px, px),
-            frame: upsample_bilinear(&coarse, fw, fh),
-            coarse,
-            yaw_rate_dps: last.yaw_rate_dps,
-        })
+        Some(GradCam::from_coarse(
+            self.coarse_cam(last),
+            last.yaw_rate_dps,
+            last.frame_size,
+        ))
     }
 
     /// The 4×4 Grad-CAM map of the last command: the gradient of the head's output (of its
