@@ -436,6 +436,15 @@ impl Camera {
         let sel = &d.vegetation;
         pass.set_pipeline(&p.canopy);
         self.draw_canopies(pass, sel, &[0, 1]);
+        // Impostors discard outside their crowns, so lavapipe shades all their fragments
+        // and tests depth afterwards: drawn before the terrain, they at least hide the
+        // far terrain behind them from its (early-tested) shader. Same image, ~10–20 %
+        // more frames per second.
+        if !sel.impostor.is_empty() {
+            pass.set_pipeline(&p.impostor);
+            pass.set_vertex_buffer(0, self.canopies.buffer.slice(..));
+            pass.draw(0..6, sel.impostor.clone());
+        }
         pass.set_pipeline(&p.ribbon);
         pass.set_vertex_buffer(0, self.ribbons.buffer.slice(..));
         pass.draw(0..6, sel.trunks.start..sel.branches.end);
@@ -450,11 +459,6 @@ impl Camera {
         pass.set_index_buffer(scene.water.indices.slice(..), wgpu::IndexFormat::Uint32);
         for r in &d.water {
             pass.draw_indexed(r.clone(), 0, 0..1);
-        }
-        if !sel.impostor.is_empty() {
-            pass.set_pipeline(&p.impostor);
-            pass.set_vertex_buffer(0, self.canopies.buffer.slice(..));
-            pass.draw(0..6, sel.impostor.clone());
         }
         pass.set_pipeline(&p.sky);
         pass.draw(0..3, 0..1);
