@@ -60,7 +60,8 @@ struct Numbers {
     fig13: Vec<(String, f64)>,
     /// Table 4: controller → processing time per frame, ms.
     table4: BTreeMap<String, MeanStd>,
-    /// The best pilot of each group (lowest last-iteration intervention rate).
+    /// The best pilot of each group (lowest last-iteration intervention rate, ties to the
+    /// longest mean trial on the test map).
     best: BTreeMap<String, u32>,
     /// Fig. 16: controller → light → average distance per failure.
     fig16: BTreeMap<String, Vec<(String, f64)>>,
@@ -221,10 +222,17 @@ fn numbers(
                 .last()
                 .map_or(f64::INFINITY, |i| f64::from(i.combined.intervention_rate))
         };
-        if let Some(b) = group
-            .iter()
-            .min_by(|a, b| last(a).total_cmp(&last(b)).then(a.pilot.cmp(&b.pilot)))
-        {
+        // Ties in the last iteration's rate (often all 0 %) go to the longest flights on
+        // the test map, then to the lower pilot number.
+        let trials = |p: &PilotResult| {
+            mean_std(&p.trials_m.iter().map(|&d| f64::from(d)).collect::<Vec<_>>()).mean
+        };
+        if let Some(b) = group.iter().min_by(|a, b| {
+            last(a)
+                .total_cmp(&last(b))
+                .then(trials(b).total_cmp(&trials(a)))
+                .then(a.pilot.cmp(&b.pilot))
+        }) {
             best.insert(c.name().to_string(), b.pilot);
             fig16.insert(
                 c.name().to_string(),
@@ -809,12 +817,15 @@ fn markdown(n: &Numbers) -> String {
     // Fig. 16, 17.
     let _ = writeln!(
         s,
-        "## Robustness: Fig. 16 (light) and Fig. 17 (height)\n\nBest controller of each group (lowest last-iteration intervention rate): {}.\n",
+        "## Robustness: Fig. 16 (light) and Fig. 17 (height)\n\nBest controller of each group (lowest last-iteration intervention rate; ties: the longest mean trial on the test map): {}. Each cell: average distance per failure (m) on {} over a {:.0} m flight with the pilot watching (a takeover counts as a failure); {:.0} means none.\n",
         n.best
             .iter()
             .map(|(c, p)| format!("{c}: pilot {p}"))
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", "),
+        scale.test_map,
+        scale.eval_steps as f32 * 0.2,
+        scale.eval_steps as f32 * 0.2
     );
     let _ = writeln!(
         s,
@@ -886,12 +897,13 @@ fn markdown(n: &Numbers) -> String {
         f.teach_repeat.training_map_m,
         f.teach_repeat.test_map_m
     );
-    let vtr_fails_novel = f
-        .vae_test_map_m
-        .is_some_and(|v| v > f64::from(f.teach_repeat.test_map_m));
+    // "Fails" and "flies on" as in the claim about reaching the end: 90 % of the river.
+    let end = 0.9 * f64::from(n.test_map_length_m);
+    let vtr_fails_novel =
+        f64::from(f.teach_repeat.test_map_m) < end && f.vae_test_map_m.is_some_and(|v| v >= end);
     let _ = writeln!(
         s,
-        "- Paper: teach and repeat follows the demonstrated route but fails on the new map, where the VAE flies on — {}.\n",
+        "- Paper: teach and repeat follows the demonstrated route but fails on the new map, where the VAE flies on (here: short of 90 % of the river, where the VAE passes it) — {}.\n",
         verdict(Some(vtr_fails_novel))
     );
 
