@@ -57,9 +57,17 @@ pub fn grad_cam_at(
 
 /// The Grad-CAM map from an HWC feature map `maps` (`h × w × c`) and the gradient of the
 /// explained output at it, `grad` (same layout): the ReLU of the channels weighted by their
-/// mean gradients, divided by its maximum (all zeros when nothing is positive).
+/// mean gradients, divided by its maximum (all zeros when nothing is positive, or when
+/// `maps` or `grad` is smaller than `h × w × c`).
 pub fn cam_from_gradient(maps: &[f32], grad: &[f32], (h, w, c): (usize, usize, usize)) -> Heatmap {
     let plane = h * w;
+    if c == 0 || maps.len() < plane * c || grad.len() < plane * c {
+        return Heatmap {
+            width: w as u32,
+            height: h as u32,
+            values: vec![0.0; plane],
+        };
+    }
     let mut weights = vec![0.0f32; c];
     for px in grad.chunks_exact(c).take(plane) {
         weights
@@ -160,6 +168,14 @@ pub fn vae_grad_cam(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_map_without_activations_is_all_zeros() {
+        let empty = cam_from_gradient(&[], &[], (4, 4, 64));
+        assert_eq!((empty.width, empty.height), (4, 4));
+        assert_eq!(empty.values, vec![0.0; 16]);
+        assert_eq!(cam_from_gradient(&[], &[], (0, 0, 0)).values.len(), 0);
+    }
 
     #[test]
     fn upsampling_keeps_range_and_size() {

@@ -330,12 +330,16 @@ impl ResNet8Fast {
         s.a.first().map_or(0.0, |y| y * self.output_scale_dps)
     }
 
-    /// The coarse Grad-CAM map (4×4) of the last `forward`: the gradient of the yaw rate
-    /// (of its negation for a left turn) at the second block's output, backpropagated by
+    /// The coarse Grad-CAM map (4×4; empty before the first `forward`) of the last
+    /// `forward`: the gradient of the yaw rate (of its negation for a left turn) at the
+    /// second block's output, backpropagated by
     /// hand through the last block and the output layer (`gradcam::resnet8_grad_cam` is
     /// the same on candle's autograd).
     pub fn grad_cam(&self) -> Heatmap {
-        let (t, block) = (&self.trace, &self.blocks[self.blocks.len() - 1]);
+        let t = &self.trace;
+        let Some(block) = self.blocks.last().filter(|_| !t.input.is_empty()) else {
+            return cam_from_gradient(&[], &[], (0, 0, 0));
+        };
         let y = t.y.first().copied().unwrap_or(0.0);
         let sign = if y < 0.0 { -1.0 } else { 1.0 };
         let g_out = self
@@ -389,7 +393,8 @@ mod tests {
                 (got - want).abs() < 1e-3 * want.abs().max(1.0),
                 "{got} vs {want}"
             );
-            // The packed Grad-CAM is the autograd one.
+            // The packed Grad-CAM is the autograd one (and empty before any frame).
+            assert!(model.net.pack()?.grad_cam().values.is_empty());
             let want = crate::policy::gradcam::resnet8_grad_cam(&model.net, frame, (320, 240))?;
             for (a, b) in fast.grad_cam().values.iter().zip(&want.coarse.values) {
                 assert!((a - b).abs() < 1e-3, "Grad-CAM {a} vs {b}");
