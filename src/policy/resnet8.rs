@@ -332,9 +332,8 @@ impl ResNet8Fast {
 
     /// The coarse Grad-CAM map (4×4; empty before the first `forward`) of the last
     /// `forward`: the gradient of the yaw rate (of its negation for a left turn) at the
-    /// second block's output, backpropagated by
-    /// hand through the last block and the output layer (`gradcam::resnet8_grad_cam` is
-    /// the same on candle's autograd).
+    /// second block's output, backpropagated by hand through the last block and the output
+    /// layer (`gradcam::resnet8_grad_cam` is the same on candle's autograd).
     pub fn grad_cam(&self) -> Heatmap {
         let t = &self.trace;
         let Some(block) = self.blocks.last().filter(|_| !t.input.is_empty()) else {
