@@ -29,7 +29,7 @@ pub use bench::{
 };
 pub use demos::{DemoParams, Sample, collect_demos, collect_views};
 pub use e2e_controller::E2eController;
-pub use explanation::{Explanation, Heatmap};
+pub use explanation::{Explanation, Heatmap, Reconstruction};
 pub use gradcam::{
     GradCam, cam_from_gradient, grad_cam_at, resnet8_grad_cam, upsample_bilinear, vae_grad_cam,
 };

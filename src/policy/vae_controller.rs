@@ -7,6 +7,7 @@
 //! reconstruction of the latent mean, both on demand.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use super::Heatmap;
@@ -16,8 +17,7 @@ use super::mlp_head::{MlpHead, MlpHeadFast};
 use super::net_input;
 use super::vae::{BetaVae, VaeDecoderFast, VaeEncoderFast};
 use super::weights::{Model, WeightsError};
-use super::{Controller, Explanation, Observation};
-use crate::camera::Frame;
+use super::{Controller, Explanation, Observation, Reconstruction};
 
 /// The β-VAE + MLP controller (`vae`).
 pub struct VaeController {
@@ -25,7 +25,7 @@ pub struct VaeController {
     head: Model<MlpHead>,
     encoder: VaeEncoderFast,
     head_fast: MlpHeadFast,
-    decoder: VaeDecoderFast,
+    decoder: Arc<VaeDecoderFast>,
     /// Command limit, deg/s (default: 45, the paper's).
     pub max_yaw_rate_dps: f32,
     last: Option<LastFrame>,
@@ -36,7 +36,7 @@ impl VaeController {
     pub fn new(vae: Model<BetaVae>, head: Model<MlpHead>) -> candle_core::Result<Self> {
         let encoder = vae.net.encoder().pack()?;
         let head_fast = head.net.pack()?;
-        let decoder = vae.net.pack_decoder()?;
+        let decoder = Arc::new(vae.net.pack_decoder()?);
         Ok(Self {
             vae,
             head,
@@ -116,12 +116,6 @@ impl VaeController {
         let grad = self.encoder.feature_gradient(&grad_mu);
         cam_from_gradient(self.encoder.features(), &grad, self.encoder.map_hwc())
     }
-
-    /// The β-VAE's reconstruction of the last frame's 64×64 input (from the latent mean).
-    pub fn reconstruction(&self) -> Option<Frame> {
-        self.last.as_ref()?;
-        Some(self.decoder.reconstruct(self.encoder.last_mu()))
-    }
 }
 
 impl Controller for VaeController {
@@ -157,7 +151,7 @@ impl Controller for VaeController {
     }
 
     /// Processing time, the 64×64 input, its Grad-CAM map (64×64; `grad_cam` also gives it
-    /// at the frame's size) and the reconstruction.
+    /// at the frame's size) and the reconstruction (decoded when asked for).
     fn explain(&self) -> Option<Explanation> {
         let last = self.last.as_ref()?;
         let px = net_input::INPUT_PX as u32;
@@ -165,7 +159,10 @@ impl Controller for VaeController {
             processing_ms: last.processing_ms,
             attention: Some(upsample_bilinear(&self.coarse_cam(last), px, px)),
             input: Some(last.input.clone()),
-            reconstruction: self.reconstruction(),
+            reconstruction: Some(Reconstruction::new(
+                self.encoder.last_mu().to_vec(),
+                Arc::clone(&self.decoder),
+            )),
         })
     }
 }
@@ -200,7 +197,8 @@ mod tests {
         assert_eq!(e.attention.map(|m| (m.width, m.height)), Some((64, 64)));
         let recon = e
             .reconstruction
-            .ok_or_else(|| candle_core::Error::Msg("no image".into()))?;
+            .ok_or_else(|| candle_core::Error::Msg("no image".into()))?
+            .image();
         assert_eq!(
             (recon.width, recon.height, recon.rgb.len()),
             (64, 64, 64 * 64 * 3)

@@ -1,5 +1,6 @@
-//! Camera frames and network views into a recording, compressed on a worker thread so
-//! that recording adds little to a flight's wall time.
+//! Camera frames and network views into a recording, compressed (and the VAE's
+//! reconstruction decoded) on a worker thread so that recording adds little to a flight's
+//! wall time.
 
 use std::sync::mpsc;
 use std::thread::JoinHandle;
@@ -76,7 +77,7 @@ impl ImageWriter {
                 if let Some(r) = &x.reconstruction {
                     rec.log(
                         e(schema::NETWORK_RECONSTRUCTION),
-                        &EncodedImage::from_file_contents(jpeg(r)?),
+                        &EncodedImage::from_file_contents(jpeg(&r.image())?),
                     )?;
                 }
             }
