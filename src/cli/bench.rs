@@ -27,7 +27,8 @@ pub enum BenchCommand {
     /// retraining and I/O.
     Dagger(DaggerBenchArgs),
     /// What recording costs: one flight headless, then the same flight recorded with camera,
-    /// Grad-CAM and reconstruction; wall times, overhead and the `.rrd` size.
+    /// Grad-CAM and reconstruction, alternately `--repeats` times; median wall times,
+    /// overhead and the `.rrd` size.
     Record(RecordArgs),
 }
 
@@ -43,6 +44,9 @@ pub struct RecordArgs {
     /// Where to keep the recording (default: a scratch file, removed afterwards).
     #[arg(long)]
     keep: Option<std::path::PathBuf>,
+    /// Headless and recorded runs, alternately; the figures are their medians.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -115,10 +119,41 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
     }
 }
 
-/// Flies the same flight twice, headless and recorded, and compares.
+/// One headless and one recorded run of the same flight.
+struct RecordPair {
+    headless_s: f64,
+    recorded_s: f64,
+    explain_s: f64,
+    bytes: u64,
+    steps: u64,
+    same_flight: bool,
+}
+
+impl RecordPair {
+    fn overhead(&self) -> f64 {
+        self.recorded_s / self.headless_s - 1.0
+    }
+}
+
+/// The median of `values` (the mean of the middle two for an even count).
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => values[n / 2],
+        _ => 0.5 * (values[n / 2 - 1] + values[n / 2]),
+    }
+}
+
+/// Flies the same flight headless and recorded, alternately `--repeats` times, and
+/// compares (medians: these machines are shared and noisy).
 fn record(a: &RecordArgs) -> anyhow::Result<()> {
     use super::fly::{FlightOpts, views};
     use rivernav::record::{RrdFile, flight_blueprint};
+    if a.repeats == 0 {
+        anyhow::bail!("--repeats must be at least 1");
+    }
     let setup = FlightOpts {
         pilot: Some("expert".into()),
         seed: 1,
@@ -131,51 +166,66 @@ fn record(a: &RecordArgs) -> anyhow::Result<()> {
         setup.camera()?.render(&setup.world, &state)?;
     }
     let name = Some(a.controller.as_str());
-    let headless = setup.fly(name, None, None, None, true)?;
     let path = match &a.keep {
         Some(p) => p.clone(),
         None => std::env::temp_dir().join(format!("rivernav-bench-{}.rrd", std::process::id())),
     };
-    let started = Instant::now();
-    let rrd = RrdFile::create(&path, flight_blueprint(&a.controller, views(name)))?;
-    setup.log_map(&rrd.stream)?;
-    let recorded = setup.fly(name, None, Some(&rrd.stream), None, true)?;
-    rrd.finish()?;
-    let recorded_s = started.elapsed().as_secs_f64();
-    let bytes = std::fs::metadata(&path)?.len();
+    let mut pairs = Vec::with_capacity(a.repeats);
+    for _ in 0..a.repeats {
+        let headless = setup.fly(name, None, None, None, true)?;
+        let started = Instant::now();
+        let rrd = RrdFile::create(&path, flight_blueprint(&a.controller, views(name)))?;
+        setup.log_map(&rrd.stream)?;
+        let recorded = setup.fly(name, None, Some(&rrd.stream), None, true)?;
+        rrd.finish()?;
+        pairs.push(RecordPair {
+            headless_s: headless.wall_s,
+            recorded_s: started.elapsed().as_secs_f64(),
+            explain_s: recorded.explain_s,
+            bytes: std::fs::metadata(&path)?.len(),
+            steps: recorded.summary.steps,
+            same_flight: headless.summary.steps == recorded.summary.steps,
+        });
+    }
     if a.keep.is_none() {
         let _ = std::fs::remove_file(&path);
     }
-    let steps = recorded.summary.steps;
-    let overhead = recorded_s / headless.wall_s - 1.0;
-    let logging_s = recorded_s - headless.wall_s - recorded.explain_s;
+    let med = |f: fn(&RecordPair) -> f64| median(pairs.iter().map(f).collect());
+    let (headless_s, recorded_s) = (med(|p| p.headless_s), med(|p| p.recorded_s));
+    let overhead = med(RecordPair::overhead);
+    let explain_s = med(|p| p.explain_s);
+    let logging_s = med(|p| p.recorded_s - p.headless_s - p.explain_s);
+    let (bytes, steps) = (pairs[0].bytes, pairs[0].steps);
     let mb = bytes as f64 / 1e6;
+    let same_flight = pairs.iter().all(|p| p.same_flight);
     if a.json {
         println!(
             "{}",
             json!({
-                "map": a.map, "controller": a.controller, "steps": steps,
-                "headless_s": headless.wall_s, "recorded_s": recorded_s,
-                "overhead": overhead, "explain_s": recorded.explain_s, "logging_s": logging_s,
-                "rrd_bytes": bytes, "rrd_mb": mb,
-                "same_flight": headless.summary.steps == steps,
+                "map": a.map, "controller": a.controller, "steps": steps, "repeats": a.repeats,
+                "headless_s": headless_s, "recorded_s": recorded_s,
+                "overhead": overhead, "explain_s": explain_s, "logging_s": logging_s,
+                "overheads": pairs.iter().map(RecordPair::overhead).collect::<Vec<_>>(),
+                "rrd_bytes": bytes, "rrd_mb": mb, "same_flight": same_flight,
             })
         );
     } else {
         println!(
-            "bench record ({} on {}, {steps} steps, expert watching)",
-            a.controller, a.map
+            "bench record ({} on {}, {steps} steps, expert watching; medians of {} alternate runs)",
+            a.controller, a.map, a.repeats
         );
-        println!("  headless flight            {:>8.2} s", headless.wall_s);
+        println!("  headless flight            {headless_s:>8.2} s");
         println!(
-            "  recorded flight            {recorded_s:>8.2} s ({:+.0} %)",
-            overhead * 100.0
+            "  recorded flight            {recorded_s:>8.2} s ({:+.0} %; runs: {})",
+            overhead * 100.0,
+            pairs
+                .iter()
+                .map(|p| format!("{:+.0} %", p.overhead() * 100.0))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
-        println!(
-            "    explanations (Grad-CAM, reconstruction)  {:>6.2} s",
-            recorded.explain_s
-        );
-        println!("    logging (map, encoding, writing)         {logging_s:>6.2} s");
+        println!("    explanations (Grad-CAM)                  {explain_s:>6.2} s");
+        println!("    logging (map, reconstruction, encoding, writing) {logging_s:>6.2} s");
         println!(
             "  recording size             {mb:>8.1} MB ({:.1} kB per step)",
             bytes as f64 / 1e3 / steps.max(1) as f64

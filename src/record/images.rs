@@ -18,6 +18,9 @@ use crate::policy::{Explanation, Heatmap};
 pub const FRAME_JPEG_QUALITY: u8 = 60;
 /// Opacity of the attention overlay.
 pub const ATTENTION_OPACITY: f32 = 0.55;
+/// Steps queued for the worker at most (1 s of sim time at 10 Hz): a killed flight loses
+/// at most its last second of images, as it does of everything else.
+const QUEUE_STEPS: usize = 10;
 
 struct Job {
     t_s: f32,
@@ -35,10 +38,11 @@ pub struct ImageWriter {
 impl ImageWriter {
     /// Starts the worker for flight `id`.
     pub fn new(rec: &RecordingStream, id: &str) -> Self {
-        let (tx, rx) = mpsc::sync_channel::<Job>(64);
+        let (tx, rx) = mpsc::sync_channel::<Job>(QUEUE_STEPS);
         let rec = rec.clone();
         let id = id.to_string();
         let worker = std::thread::spawn(move || -> Result<(), RecordError> {
+            lower_this_threads_priority();
             let mut scaled_for: Option<(u32, u32, u32, u32)> = None;
             for job in rx {
                 rec.set_duration_secs(schema::TIMELINE_SIM, job.t_s as f64);
@@ -120,6 +124,18 @@ impl ImageWriter {
             Some(Err(_)) => Err(RecordError::Encode("the image encoder panicked".into())),
             None => Ok(()),
         }
+    }
+}
+
+/// Gives the calling thread the lowest scheduling priority (nice 19), so that the encoder
+/// takes the CPU the renderer and the control loop leave idle instead of slowing them.
+/// Best effort: nothing happens where the call is unavailable or refused.
+fn lower_this_threads_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority only reads its integer arguments; on Linux, PRIO_PROCESS with
+    // who = 0 names the calling thread.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 19);
     }
 }
 
