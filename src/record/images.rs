@@ -127,7 +127,13 @@ impl ImageWriter {
     }
 }
 
-/// Gives the calling thread the lowest scheduling priority (nice 19), so that the encoder
+/// The image worker's nice value: it yields to the renderer's threads on an idle machine
+/// (bench record, medians: +26 % at nice 0, +19 % here) and still gets about a third of a
+/// normal thread's CPU share on a busy one, enough to keep up (a recorded flight beside two
+/// busy loops: 11.8 s at nice 0, 13.3 s here, 21 s at nice 10, 62 s at nice 19).
+const WORKER_NICE: i32 = 5;
+
+/// Lowers the calling thread's scheduling priority to `WORKER_NICE`, so that the encoder
 /// takes the CPU the renderer and the control loop leave idle instead of slowing them.
 /// Best effort: nothing happens where the call is unavailable or refused.
 fn lower_this_threads_priority() {
@@ -135,7 +141,7 @@ fn lower_this_threads_priority() {
     // SAFETY: setpriority only reads its integer arguments; on Linux, PRIO_PROCESS with
     // who = 0 names the calling thread.
     unsafe {
-        libc::setpriority(libc::PRIO_PROCESS, 0, 19);
+        libc::setpriority(libc::PRIO_PROCESS, 0, WORKER_NICE);
     }
 }
 
