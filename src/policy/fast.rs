@@ -55,6 +55,56 @@ fn matmul_add(
     }
 }
 
+/// `grad` (at a layer's output `out`) through the layer's ReLU, if it has one.
+fn through_relu(relu: bool, out: &[f32], grad: &[f32]) -> Vec<f32> {
+    grad.iter()
+        .zip(out)
+        .map(|(&g, &o)| if relu && o <= 0.0 { 0.0 } else { g })
+        .collect()
+}
+
+/// One dot product with `g` per row of the row-major `w` (rows of `g.len()` values), into
+/// `out`: the input gradient of a product with `w` whose output gradient is `g`.
+fn rows_dot(w: &[f32], g: &[f32], out: &mut [f32]) {
+    for (v, row) in out.iter_mut().zip(w.chunks_exact(g.len())) {
+        *v = row.iter().zip(g).map(|(w, g)| w * g).sum();
+    }
+}
+
+/// Adds each pixel's `k × k × c` patch of `cols` (`h × w` rows, each in (ky, kx, c) order)
+/// into the HWC `dst` (`oh × ow × c`), the patch of pixel (y, x) landing at
+/// (y·stride + ky − pad, x·stride + kx − pad); what falls outside is dropped. This is
+/// col2im: the scatter of a transposed convolution, and of a convolution's input gradient.
+fn add_patches(
+    cols: &[f32],
+    (h, w): (usize, usize),
+    (oh, ow): (usize, usize),
+    (k, stride, pad, c): (usize, usize, usize, usize),
+    dst: &mut [f32],
+) {
+    let patch = k * k * c;
+    for y in 0..h {
+        for x in 0..w {
+            let src = &cols[(y * w + x) * patch..][..patch];
+            for ky in 0..k {
+                let oy = (y * stride + ky) as isize - pad as isize;
+                if oy < 0 || oy >= oh as isize {
+                    continue;
+                }
+                for kx in 0..k {
+                    let ox = (x * stride + kx) as isize - pad as isize;
+                    if ox < 0 || ox >= ow as isize {
+                        continue;
+                    }
+                    let d = &mut dst[(oy as usize * ow + ox as usize) * c..][..c];
+                    let a = &src[(ky * k + kx) * c..][..c];
+                    d.iter_mut().zip(a).for_each(|(d, a)| *d += a);
+                }
+            }
+        }
+    }
+}
+
 /// A per-channel `scale · x + shift` (an evaluation-mode batch norm), as two vectors.
 pub(crate) struct ChannelAffine {
     scale: Vec<f32>,
@@ -95,9 +145,7 @@ impl ChannelAffine {
             }
         }
     }
-}
 
-impl ChannelAffine {
     /// The gradient at the input of the last `relu_into`, given its `out` and the gradient
     /// `grad_out` at it.
     pub(crate) fn relu_input_gradient(&self, out: &[f32], grad_out: &[f32]) -> Vec<f32> {
@@ -236,35 +284,16 @@ impl PackedConv {
         grad_out: &[f32],
     ) -> Vec<f32> {
         let (oh, ow) = self.out_size(h, w);
-        let (k, c) = (self.k, self.c_in);
-        let mut grad_in = vec![0.0f32; h * w * c];
-        let (mut patch, mut g) = (vec![0.0f32; k * k * c], vec![0.0f32; self.c_out]);
-        for (p, (o_px, g_px)) in out
-            .chunks_exact(self.c_out)
-            .zip(grad_out.chunks_exact(self.c_out))
-            .take(oh * ow)
-            .enumerate()
-        {
-            for ((g, &go), &o) in g.iter_mut().zip(g_px).zip(o_px) {
-                *g = if self.relu && o <= 0.0 { 0.0 } else { go };
-            }
-            for (v, row) in patch.iter_mut().zip(self.w.chunks_exact(self.c_out)) {
-                *v = row.iter().zip(&g).map(|(w, g)| w * g).sum();
-            }
-            let (oy, ox) = (p / ow, p % ow);
-            for ky in 0..k {
-                let iy = (oy * self.stride + ky) as isize - self.pad as isize;
-                for kx in 0..k {
-                    let ix = (ox * self.stride + kx) as isize - self.pad as isize;
-                    if iy < 0 || iy >= h as isize || ix < 0 || ix >= w as isize {
-                        continue;
-                    }
-                    let dst = &mut grad_in[(iy as usize * w + ix as usize) * c..][..c];
-                    let src = &patch[(ky * k + kx) * c..][..c];
-                    dst.iter_mut().zip(src).for_each(|(d, s)| *d += s);
-                }
-            }
+        let n = oh * ow * self.c_out;
+        let g = through_relu(self.relu, &out[..n], &grad_out[..n]);
+        let patch = self.k * self.k * self.c_in;
+        let mut cols = vec![0.0f32; oh * ow * patch];
+        for (col, g) in cols.chunks_exact_mut(patch).zip(g.chunks_exact(self.c_out)) {
+            rows_dot(&self.w, g, col);
         }
+        let mut grad_in = vec![0.0f32; h * w * self.c_in];
+        let geometry = (self.k, self.stride, self.pad, self.c_in);
+        add_patches(&cols, (oh, ow), (h, w), geometry, &mut grad_in);
         grad_in
     }
 
@@ -378,22 +407,18 @@ impl PackedLinear {
             out.iter_mut().for_each(|v| *v = v.max(0.0));
         }
     }
-}
 
-impl PackedLinear {
     /// The gradient at the input of the last `run`, given that run's `out` and the gradient
     /// `grad_out` at it (through the ReLU, if any): `Wᵀ · (grad_out ⊙ [out > 0])`, in the
     /// input's layout (HWC for a layer packed from a map).
     pub(crate) fn input_gradient(&self, out: &[f32], grad_out: &[f32]) -> Vec<f32> {
-        let g: Vec<f32> = grad_out
-            .iter()
-            .zip(out)
-            .map(|(&g, &o)| if self.relu && o <= 0.0 { 0.0 } else { g })
-            .collect();
-        self.w
-            .chunks_exact(self.n_out)
-            .map(|row| row.iter().zip(&g).map(|(w, g)| w * g).sum())
-            .collect()
+        let mut grad_in = vec![0.0f32; self.n_in];
+        rows_dot(
+            &self.w,
+            &through_relu(self.relu, out, grad_out),
+            &mut grad_in,
+        );
+        grad_in
     }
 }
 
@@ -471,26 +496,7 @@ impl PackedTransposedConv {
         for _ in 0..oh * ow {
             out.extend_from_slice(&self.bias);
         }
-        for iy in 0..h {
-            for ix in 0..w {
-                let src = &col[(iy * w + ix) * patch..][..patch];
-                for ky in 0..k {
-                    let oy = (iy * self.stride + ky) as isize - self.pad as isize;
-                    if oy < 0 || oy >= oh as isize {
-                        continue;
-                    }
-                    for kx in 0..k {
-                        let ox = (ix * self.stride + kx) as isize - self.pad as isize;
-                        if ox < 0 || ox >= ow as isize {
-                            continue;
-                        }
-                        let dst = &mut out[(oy as usize * ow + ox as usize) * c..][..c];
-                        let add = &src[(ky * k + kx) * c..][..c];
-                        dst.iter_mut().zip(add).for_each(|(d, a)| *d += a);
-                    }
-                }
-            }
-        }
+        add_patches(col, (h, w), (oh, ow), (k, self.stride, self.pad, c), out);
         if self.relu {
             out.iter_mut().for_each(|v| *v = v.max(0.0));
         }
@@ -528,6 +534,14 @@ mod tests {
         values(&t.squeeze(0)?.permute((1, 2, 0))?.contiguous()?)
     }
 
+    /// `got` has `want`'s length and each value within `tol` of it.
+    fn assert_close(got: &[f32], want: &[f32], tol: f32, what: &str) {
+        assert_eq!(got.len(), want.len(), "{what}");
+        for (a, b) in got.iter().zip(want) {
+            assert!((a - b).abs() < tol, "{what}: {a} vs {b}");
+        }
+    }
+
     #[test]
     fn packed_conv_matches_candle() -> Result<()> {
         let vm = VarMap::new();
@@ -554,10 +568,7 @@ mod tests {
                 false,
                 Parallelism::None,
             );
-            assert_eq!(out.len(), want.len(), "k {k} stride {stride}");
-            for (a, b) in out.iter().zip(&want) {
-                assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
-            }
+            assert_close(&out, &want, 1e-4, &format!("k {k} stride {stride}"));
         }
         Ok(())
     }
@@ -579,10 +590,7 @@ mod tests {
             let packed = PackedTransposedConv::new(&deconv, true)?;
             let (mut col, mut out) = (Vec::new(), Vec::new());
             packed.run(&hwc(&x)?, (4, 6), &mut col, &mut out, Parallelism::None);
-            assert_eq!(out.len(), want.len(), "k {k} stride {stride}");
-            for (a, b) in out.iter().zip(&want) {
-                assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
-            }
+            assert_close(&out, &want, 1e-4, &format!("k {k} stride {stride}"));
         }
         Ok(())
     }
@@ -608,10 +616,7 @@ mod tests {
             let input = hwc(x.as_tensor())?;
             packed.run(&input, (6, 4), &mut col, &mut out, false, Parallelism::None);
             let got = packed.input_gradient((6, 4), &out, &hwc(&g)?);
-            assert_eq!(got.len(), want.len());
-            for (a, b) in got.iter().zip(&want) {
-                assert!((a - b).abs() < 1e-4, "k {k} stride {stride}: {a} vs {b}");
-            }
+            assert_close(&got, &want, 1e-4, &format!("k {k} stride {stride}"));
         }
         Ok(())
     }
@@ -630,9 +635,7 @@ mod tests {
         let mut out = Vec::new();
         packed.run(&hwc(x.as_tensor())?, &mut out, Parallelism::None);
         let got = packed.input_gradient(&out, &values(&g)?);
-        for (a, b) in got.iter().zip(&want) {
-            assert!((a - b).abs() < 1e-5, "{a} vs {b}");
-        }
+        assert_close(&got, &want, 1e-5, "input gradient");
         Ok(())
     }
 
@@ -646,9 +649,7 @@ mod tests {
         let packed = PackedLinear::new(&lin, Some((2, 3, 4)), false)?;
         let mut out = Vec::new();
         packed.run(&hwc(&x)?, &mut out, Parallelism::None);
-        for (a, b) in out.iter().zip(&want) {
-            assert!((a - b).abs() < 1e-5);
-        }
+        assert_close(&out, &want, 1e-5, "hwc linear");
         Ok(())
     }
 }
