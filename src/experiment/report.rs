@@ -85,6 +85,11 @@ fn label(p: &PilotResult) -> String {
     format!("{} p{}", p.controller.name(), p.pilot)
 }
 
+/// Distance before the first failure over the pilot's trials on the test map (Fig. 12), m.
+fn trials(p: &PilotResult) -> MeanStd {
+    mean_std(&p.trials_m.iter().map(|&d| f64::from(d)).collect::<Vec<_>>())
+}
+
 /// Writes the report for `results`: `out/REPORT.md`, and the figures, JSON and CSV files
 /// in `out/report/`; returns the path of `REPORT.md`.
 pub fn write_report(
@@ -187,15 +192,7 @@ fn numbers(
             }
         }
     }
-    let mut fig12: Vec<(String, MeanStd)> = pilots
-        .iter()
-        .map(|p| {
-            (
-                label(p),
-                mean_std(&p.trials_m.iter().map(|&d| f64::from(d)).collect::<Vec<_>>()),
-            )
-        })
-        .collect();
+    let mut fig12: Vec<(String, MeanStd)> = pilots.iter().map(|p| (label(p), trials(p))).collect();
     fig12.sort_by(|a, b| b.1.mean.total_cmp(&a.1.mean).then(a.0.cmp(&b.0)));
     let mut fig13: Vec<(String, f64)> = pilots
         .iter()
@@ -224,13 +221,10 @@ fn numbers(
         };
         // Ties in the last iteration's rate (often all 0 %) go to the longest flights on
         // the test map, then to the lower pilot number.
-        let trials = |p: &PilotResult| {
-            mean_std(&p.trials_m.iter().map(|&d| f64::from(d)).collect::<Vec<_>>()).mean
-        };
         if let Some(b) = group.iter().min_by(|a, b| {
             last(a)
                 .total_cmp(&last(b))
-                .then(trials(b).total_cmp(&trials(a)))
+                .then(trials(b).mean.total_cmp(&trials(a).mean))
                 .then(a.pilot.cmp(&b.pilot))
         }) {
             best.insert(c.name().to_string(), b.pilot);
@@ -256,8 +250,7 @@ fn numbers(
     let fig18 = Fig18 {
         vae_pilot: vae_best.map(|p| p.pilot),
         vae_training_map_m: vae_best.map(|p| p.training_map_m),
-        vae_test_map_m: vae_best
-            .map(|p| mean_std(&p.trials_m.iter().map(|&d| f64::from(d)).collect::<Vec<_>>()).mean),
+        vae_test_map_m: vae_best.map(|p| trials(p).mean),
         teach_repeat,
     };
     Numbers {
