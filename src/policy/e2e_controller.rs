@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::gradcam::{GradCam, upsample_bilinear};
+use super::gradcam::{GradCam, at_input};
 use super::net_input;
 use super::resnet8::{ResNet8, ResNet8Fast};
 use super::weights::{Model, WeightsError};
@@ -126,11 +126,7 @@ impl Controller for E2eController {
         let last = self.last.as_ref()?;
         Some(Explanation {
             processing_ms: last.processing_ms,
-            attention: Some(upsample_bilinear(
-                &self.fast.grad_cam(),
-                net_input::INPUT_PX as u32,
-                net_input::INPUT_PX as u32,
-            )),
+            attention: Some(at_input(&self.fast.grad_cam())),
             input: Some(last.input.clone()),
             reconstruction: None,
         })

@@ -45,7 +45,7 @@ pub fn grad_cam_at(
     let cut = Var::from_tensor(&features.detach())?;
     let y = head(cut.as_tensor())?.sum_all()?;
     let yaw_rate_dps = y.to_scalar::<f32>()?;
-    let target = if yaw_rate_dps < 0.0 { y.neg()? } else { y };
+    let target = (y * f64::from(explained_sign(yaw_rate_dps)))?;
     let grads = target.backward()?;
     let grad = grads
         .get(cut.as_tensor())
@@ -53,6 +53,18 @@ pub fn grad_cam_at(
     let hwc = |t: &Tensor| t.permute((0, 2, 3, 1))?.flatten_all()?.to_vec1::<f32>();
     let coarse = cam_from_gradient(&hwc(features)?, &hwc(grad)?, (h, w, c));
     Ok((coarse, yaw_rate_dps))
+}
+
+/// The sign under which an output of `yaw_rate_dps` is explained: the map shows the
+/// evidence for the command as given, so a left turn (negative) is explained as `−y`.
+pub(crate) fn explained_sign(yaw_rate_dps: f32) -> f32 {
+    if yaw_rate_dps < 0.0 { -1.0 } else { 1.0 }
+}
+
+/// A coarse map upsampled to the network input, 64×64.
+pub(crate) fn at_input(coarse: &Heatmap) -> Heatmap {
+    let px = net_input::INPUT_PX as u32;
+    upsample_bilinear(coarse, px, px)
 }
 
 /// The Grad-CAM map from an HWC feature map `maps` (`h × w × c`) and the gradient of the
@@ -135,9 +147,8 @@ impl GradCam {
     /// The coarse map, upsampled to the network input and to a camera frame of
     /// `frame_size`, with the output it explains.
     pub(crate) fn from_coarse(coarse: Heatmap, yaw_rate_dps: f32, (fw, fh): (u32, u32)) -> Self {
-        let px = net_input::INPUT_PX as u32;
         Self {
-            input: upsample_bilinear(&coarse, px, px),
+            input: at_input(&coarse),
             frame: upsample_bilinear(&coarse, fw, fh),
             coarse,
             yaw_rate_dps,

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Heatmap;
 use super::fast::{self, ChannelAffine, PackedConv, PackedLinear, Scratch};
-use super::gradcam::cam_from_gradient;
+use super::gradcam::{cam_from_gradient, explained_sign};
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
 use super::weights::{Network, regression_output};
 use crate::camera::Frame;
@@ -340,7 +340,7 @@ impl ResNet8Fast {
             return cam_from_gradient(&[], &[], (0, 0, 0));
         };
         let y = t.y.first().copied().unwrap_or(0.0);
-        let sign = if y < 0.0 { -1.0 } else { 1.0 };
+        let sign = explained_sign(y);
         let g_out = self
             .fc
             .input_gradient(&t.y, &[sign * self.output_scale_dps]);

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use super::Heatmap;
 use super::e2e_controller::{LastFrame, clamp_command};
-use super::gradcam::{GradCam, cam_from_gradient, upsample_bilinear};
+use super::gradcam::{GradCam, at_input, cam_from_gradient, explained_sign};
 use super::mlp_head::{MlpHead, MlpHeadFast};
 use super::net_input;
 use super::vae::{BetaVae, VaeDecoderFast, VaeEncoderFast};
@@ -106,7 +106,7 @@ impl VaeController {
     /// The 4×4 Grad-CAM map of the last command: the gradient of the head's output (of its
     /// negation for a left turn) at the encoder's last convolutional map.
     fn coarse_cam(&self, last: &LastFrame) -> Heatmap {
-        let sign = if last.yaw_rate_dps < 0.0 { -1.0 } else { 1.0 };
+        let sign = explained_sign(last.yaw_rate_dps);
         let grad_mu: Vec<f32> = self
             .head_fast
             .input_gradient()
@@ -154,10 +154,9 @@ impl Controller for VaeController {
     /// at the frame's size) and the reconstruction (decoded when asked for).
     fn explain(&self) -> Option<Explanation> {
         let last = self.last.as_ref()?;
-        let px = net_input::INPUT_PX as u32;
         Some(Explanation {
             processing_ms: last.processing_ms,
-            attention: Some(upsample_bilinear(&self.coarse_cam(last), px, px)),
+            attention: Some(at_input(&self.coarse_cam(last))),
             input: Some(last.input.clone()),
             reconstruction: Some(Reconstruction::new(
                 self.encoder.last_mu().to_vec(),
