@@ -15,6 +15,13 @@ pub(crate) fn parallelism(threads: usize) -> Parallelism {
     }
 }
 
+/// Products smaller than this many multiply-adds run on the calling thread whatever the
+/// parallelism: waking rayon's workers costs more than they save. Measured on 2 cores at
+/// batch 1 with a 2M threshold: ResNet-8 with its 2.4M-MAC first convolution split took
+/// 0.42–0.46 ms instead of 0.17, the VAE with two 2–4M-MAC convolutions split 0.71–0.72
+/// instead of 0.26. So no layer of either network is split at batch 1.
+const PARALLEL_MIN_MACS: usize = 1 << 24;
+
 /// `dst += lhs × rhs` for dense row-major `m × k` and `k × n` matrices.
 fn matmul_add(
     (m, n, k): (usize, usize, usize),
@@ -27,6 +34,11 @@ fn matmul_add(
         dst.len() >= m * n && lhs.len() >= m * k && rhs.len() >= k * n,
         "matmul operands smaller than {m}×{k} · {k}×{n}"
     );
+    let par = if m * n * k < PARALLEL_MIN_MACS {
+        Parallelism::None
+    } else {
+        par
+    };
     // SAFETY: the three matrices are dense and row-major (column stride 1, row stride their
     // column count); the assert keeps every access in bounds, and `dst` is a unique borrow,
     // so it aliases neither operand.
