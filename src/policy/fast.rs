@@ -6,7 +6,8 @@
 use candle_core::Result;
 use gemm::Parallelism;
 
-/// The `gemm` parallelism for `threads` (1: the calling thread only; 0: all of rayon's).
+/// The `gemm` parallelism for `threads` (1: the calling thread only; 0: all of rayon's, for
+/// products of at least `PARALLEL_MIN_MACS`).
 pub(crate) fn parallelism(threads: usize) -> Parallelism {
     if threads == 1 {
         Parallelism::None
