@@ -86,9 +86,13 @@ pub struct DaggerBenchArgs {
 /// Flags of `bench camera`.
 #[derive(Debug, Args)]
 pub struct CameraArgs {
-    /// Frames to time (one view per submission; as many again in batches of 8).
+    /// Frames to time (one view per submission; as many again in batches).
     #[arg(long, default_value_t = 2000)]
     frames: u32,
+    /// Views per submission in the batched run (1–32; several UAVs' views drawn into one
+    /// texture array and read back at once, as `Camera::render_batch` does).
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=32))]
+    batch: u32,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -503,7 +507,7 @@ fn camera(args: &CameraArgs) -> anyhow::Result<()> {
     }
     let fps = states.len() as f64 / started.elapsed().as_secs_f64();
     let started = Instant::now();
-    for batch in states.chunks(8) {
+    for batch in states.chunks(args.batch as usize) {
         cam.render_batch(&world, batch)?;
     }
     let batch_fps = states.len() as f64 / started.elapsed().as_secs_f64();
@@ -512,12 +516,13 @@ fn camera(args: &CameraArgs) -> anyhow::Result<()> {
     if args.json {
         println!(
             "{}",
-            json!({"fps": fps, "batch8_fps": batch_fps, "adapter": adapter, "width": w, "height": h, "frames": states.len()})
+            json!({"fps": fps, "batch_fps": batch_fps, "batch_views": args.batch, "adapter": adapter, "width": w, "height": h, "frames": states.len()})
         );
     } else {
         println!("bench camera ({w}×{h}, map5, readback included) on {adapter}");
         println!("  one view per submission  {fps:>9.0} frames/s");
-        println!("  8 views per submission   {batch_fps:>9.0} frames/s");
+        let views = format!("{} views per submission", args.batch);
+        println!("  {views:<24} {batch_fps:>9.0} frames/s");
     }
     Ok(())
 }
