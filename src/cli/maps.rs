@@ -28,8 +28,10 @@ pub fn run(args: &MapsArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&list)?);
         return Ok(());
     }
+    let specs: Vec<String> = rows.iter().map(|(e, _)| e.spec.to_string()).collect();
+    let w = specs.iter().map(String::len).max().unwrap_or(0);
     println!(
-        "{:<7} {:<8} {:<32} {:>8} {:>10} {:>9} {:>9} {:>6} {:>9} {:>7}",
+        "{:<7} {:<8} {:<w$} {:>8} {:>10} {:>9} {:>10} {:>6} {:>9} {:>7}",
         "name",
         "role",
         "spec",
@@ -41,12 +43,12 @@ pub fn run(args: &MapsArgs) -> anyhow::Result<()> {
         "branches",
         "bushes"
     );
-    for (e, s) in rows {
+    for ((e, s), spec) in rows.iter().zip(&specs) {
         println!(
-            "{:<7} {:<8} {:<32} {:>6.0} m {:>8.1} m {:>7.1} m {:>8.0} m {:>6} {:>9} {:>7}",
+            "{:<7} {:<8} {:<w$} {:>6.0} m {:>8.1} m {:>7.1} m {:>8.0} m {:>6} {:>9} {:>7}",
             e.name,
             e.role,
-            e.spec.to_string(),
+            spec,
             s.length_m,
             s.mean_width_m,
             s.min_width_m,
