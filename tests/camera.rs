@@ -219,6 +219,24 @@ fn the_same_pose_gives_the_same_pixels() {
 }
 
 #[test]
+fn a_batch_over_several_submissions_keeps_its_order_and_pixels() {
+    let w = world("map2");
+    // More poses than one submission holds (32), so the last submission is only partly full.
+    let poses: Vec<_> = (0..40)
+        .map(|i| pose(&w, 10.0 + 5.0 * i as f32, 5.0))
+        .collect();
+    let mut cam = camera();
+    let batch = cam.render_batch(&w, &poses).expect("renders");
+    assert_eq!(batch.len(), poses.len());
+    for (i, p) in poses.iter().enumerate() {
+        assert!(
+            batch[i] == cam.render(&w, p).expect("renders"),
+            "frame {i} of the batch differs from the same pose rendered alone"
+        );
+    }
+}
+
+#[test]
 fn a_thin_branch_across_the_view_is_visible_and_labelled() {
     let mut w = world("easy:seed=3");
     let s = straightest(&w);
