@@ -21,8 +21,9 @@ use super::view::View;
 use crate::flight::FlightState;
 use crate::world::World;
 
-/// Views one submission can hold (uniform slots and target layers).
-const MAX_VIEWS: usize = 32;
+/// Views one submission can hold (uniform slots and target layers); `render_batch` splits
+/// longer lists.
+pub const MAX_VIEWS: usize = 32;
 /// Worlds whose scenes are kept, most recently used last.
 const SCENE_CACHE: usize = 4;
 /// Render targets kept, by size.

@@ -24,7 +24,7 @@ mod valley;
 mod vegetation;
 mod view;
 
-pub use camera::{Camera, Capture};
+pub use camera::{Camera, Capture, MAX_VIEWS};
 pub use downsample::{NETWORK_INPUT_PX, downsample, network_input};
 pub use error::CameraError;
 pub use frame::Frame;

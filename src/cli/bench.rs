@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
-use rivernav::camera::{Camera, CameraParams};
+use rivernav::camera::{Camera, CameraParams, MAX_VIEWS};
 use rivernav::episode::{Episode, EpisodeConfig, OnFailure, spawn_state};
 use rivernav::flight::FlightParams;
 use rivernav::pilot::{Pilot, PilotProfile};
@@ -91,7 +91,7 @@ pub struct CameraArgs {
     frames: u32,
     /// Views per submission in the batched run (1–32; several UAVs' views drawn into one
     /// texture array and read back at once, as `Camera::render_batch` does).
-    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=32))]
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=MAX_VIEWS as i64))]
     batch: u32,
     /// Print JSON.
     #[arg(long)]
