@@ -44,8 +44,11 @@ fn dagger_adds_takeover_data_and_lowers_the_intervention_rate_over_seeds() {
     let mut first = Vec::new();
     let mut last = Vec::new();
     let mut added = 0;
-    // Seeds 1-6 in a row, on the two hard maps, where the first policy needs help most.
-    for seed in 1..=6 {
+    // Seeds 1-12 in a row, on the two hard maps, where the first policy needs help most.
+    // Retraining is chaotic: pixels one level apart (Mesa 25 against 22.3) turned one seed's
+    // iteration 3 from 0 to 0.18, which six seeds could not absorb; twelve leave a margin
+    // of ~2.5x the threshold on both drivers.
+    for seed in 1..=12 {
         let dir = tempfile::tempdir().unwrap();
         let cfg = config(seed, &["map5", "map6"], 300, 3);
         let options = RunOptions {
