@@ -42,11 +42,18 @@ impl Gpu {
         })
     }
 
-    /// The adapter's name and driver, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, llvmpipe)".
+    /// The adapter's name, backend, driver and driver version, e.g. "llvmpipe (LLVM 15.0.6,
+    /// 256 bits) (Vulkan, llvmpipe, Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6))": speeds depend on
+    /// the version.
     pub fn adapter_name(&self) -> String {
+        let info = &self.info;
+        let version = Some(&info.driver_info)
+            .filter(|v| !v.is_empty())
+            .map(|v| format!(", {v}"))
+            .unwrap_or_default();
         format!(
-            "{} ({:?}, {})",
-            self.info.name, self.info.backend, self.info.driver
+            "{} ({:?}, {}{version})",
+            info.name, info.backend, info.driver
         )
     }
 }
