@@ -65,8 +65,9 @@ fn pixel_size(p: vec3<f32>) -> f32 {
 }
 
 // --- noise -------------------------------------------------------------------------------
-// Fetches use explicit mip levels worked out per vertex: implicit derivatives and trilinear
-// filtering cost a software rasteriser several times more.
+// Fetches use explicit mip levels worked out per vertex and read the nearest level
+// (`src/camera/noise.rs`): implicit derivatives and blending two levels cost a software
+// rasteriser more.
 
 // Four octaves of smooth noise in [0, 1], coarsest in r, each channel twice as fine as the
 // one before; the pattern repeats every NOISE_TILE_M metres of `xy`.

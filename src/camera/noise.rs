@@ -1,6 +1,8 @@
 //! The noise texture every shader samples for procedural detail: four octaves of tileable
 //! value noise in the four channels, with mipmaps (so detail fades with distance instead of
-//! aliasing). Cheaper on a software rasteriser than hashing noise per pixel.
+//! aliasing). Cheaper on a software rasteriser than hashing noise per pixel. Fetches read the
+//! nearest mip level (bilinear within it): blending two levels cost lavapipe 12–17 % of a
+//! frame and changed the image by a fraction of a level.
 
 /// Texels per side.
 const SIZE: u32 = 256;
@@ -12,7 +14,7 @@ const CELLS: [u32; 4] = [8, 16, 32, 64];
 pub(crate) struct NoiseTexture {
     /// Texture view.
     pub view: wgpu::TextureView,
-    /// Sampler (repeat, trilinear).
+    /// Sampler (repeat, bilinear within the nearest mip level).
     pub sampler: wgpu::Sampler,
 }
 
@@ -108,7 +110,7 @@ impl NoiseTexture {
                 address_mode_v: wgpu::AddressMode::Repeat,
                 mag_filter: wgpu::FilterMode::Linear,
                 min_filter: wgpu::FilterMode::Linear,
-                mipmap_filter: wgpu::MipmapFilterMode::Linear,
+                mipmap_filter: wgpu::MipmapFilterMode::Nearest,
                 ..Default::default()
             }),
         }
