@@ -59,6 +59,19 @@ fn unwritable_outputs_fail_before_flying_and_leave_nothing() {
 }
 
 #[test]
+fn a_study_folder_that_is_a_file_is_named_and_left_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("p");
+    std::fs::write(&file, "a user's notes").unwrap();
+    let at = file.to_str().unwrap();
+    fails_with(
+        &["experiment", "paper", "--scale", "quick", "--out", at],
+        &[at, "is a file, not a folder"],
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "a user's notes");
+}
+
+#[test]
 fn fly_json_has_the_fields_scripts_read() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("steps.jsonl");

@@ -88,7 +88,10 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<PathBuf, OutputErro
         reason: e.to_string(),
     };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        fs::create_dir_all(dir).map_err(err)?;
+        fs::create_dir_all(dir).map_err(|e| OutputError {
+            path: path.to_path_buf(),
+            reason: folder_error(dir, &e),
+        })?;
     }
     let file = PendingFile::create(path)?;
     {
@@ -105,6 +108,15 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<PathBuf, OutputErro
         let _ = d.sync_all();
     }
     Ok(done)
+}
+
+/// Why folder `dir` could not be created: a file standing where a folder should be, or the
+/// system's reason.
+fn folder_error(dir: &Path, e: &std::io::Error) -> String {
+    match dir.ancestors().find(|a| a.exists()) {
+        Some(a) if !a.is_dir() => format!("'{}' is a file, not a folder", a.display()),
+        _ => format!("cannot create folder '{}': {e}", dir.display()),
+    }
 }
 
 impl Drop for PendingFile {
