@@ -1,7 +1,7 @@
 //! The noise texture every shader samples for procedural detail: four octaves of tileable
 //! value noise in the four channels, with mipmaps (so detail fades with distance instead of
 //! aliasing). Cheaper on a software rasteriser than hashing noise per pixel. Fetches read the
-//! nearest mip level (bilinear within it): blending two levels cost lavapipe 12–17 % of a
+//! nearest mip level (bilinear within it): blending two levels cost lavapipe 12–19 % of a
 //! frame and changed the image by a fraction of a level.
 
 /// Texels per side.
