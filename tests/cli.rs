@@ -59,13 +59,18 @@ fn unwritable_outputs_fail_before_flying_and_leave_nothing() {
 }
 
 #[test]
-fn a_study_folder_that_is_a_file_is_named_and_left_alone() {
+fn an_output_folder_that_is_a_file_is_named_and_left_alone() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("p");
     std::fs::write(&file, "a user's notes").unwrap();
     let at = file.to_str().unwrap();
     fails_with(
         &["experiment", "paper", "--scale", "quick", "--out", at],
+        &[at, "is a file, not a folder"],
+    );
+    let under_it = file.join("out.rrd");
+    fails_with(
+        &["fly", "--record", under_it.to_str().unwrap()],
         &[at, "is a file, not a folder"],
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), "a user's notes");

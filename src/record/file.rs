@@ -38,7 +38,9 @@ impl PendingFile {
             .filter(|p| !p.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
         if !parent.is_dir() {
-            return Err(err(format!("folder '{}' does not exist", parent.display())));
+            return Err(err(file_in_the_way(parent).unwrap_or_else(|| {
+                format!("folder '{}' does not exist", parent.display())
+            })));
         }
         if path.file_name().is_none() {
             return Err(err("no file name".into()));
@@ -90,7 +92,8 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<PathBuf, OutputErro
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         fs::create_dir_all(dir).map_err(|e| OutputError {
             path: path.to_path_buf(),
-            reason: folder_error(dir, &e),
+            reason: file_in_the_way(dir)
+                .unwrap_or_else(|| format!("cannot create folder '{}': {e}", dir.display())),
         })?;
     }
     let file = PendingFile::create(path)?;
@@ -110,13 +113,12 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<PathBuf, OutputErro
     Ok(done)
 }
 
-/// Why folder `dir` could not be created: a file standing where a folder should be, or the
-/// system's reason.
-fn folder_error(dir: &Path, e: &std::io::Error) -> String {
-    match dir.ancestors().find(|a| a.exists()) {
-        Some(a) if !a.is_dir() => format!("'{}' is a file, not a folder", a.display()),
-        _ => format!("cannot create folder '{}': {e}", dir.display()),
-    }
+/// A file standing where folder `dir` or one of its parents should be, said as such.
+fn file_in_the_way(dir: &Path) -> Option<String> {
+    dir.ancestors()
+        .find(|a| a.exists())
+        .filter(|a| !a.is_dir())
+        .map(|a| format!("'{}' is a file, not a folder", a.display()))
 }
 
 impl Drop for PendingFile {
