@@ -244,7 +244,7 @@ impl Pipelines {
                 "vs_terrain",
                 "fs_terrain",
                 &[Some(TerrainVertex::LAYOUT)],
-                None,
+                back,
             )),
             terrain_bake: build(opaque(
                 "terrain bake",

@@ -289,6 +289,17 @@ fn grid(
     strips: &[Vec<usize>],
 ) -> (Vec<u32>, Vec<Group>) {
     let index = |r: usize, j: usize| (r * width + j) as u32;
+    // Counter-clockwise seen from above, so that the camera can cull the terrain's back faces:
+    // slopes turned away from it, hidden behind the ground in front, except where the ribbons
+    // of two stretches overlap and one's back pokes through the other's front as a stripe.
+    let facing_up = |[a, b, c]: [u32; 3]| {
+        let [p, q, r] = [a, b, c].map(|i| pos[i as usize].xy());
+        if (q - p).perp(&(r - p)) >= 0.0 {
+            [a, b, c]
+        } else {
+            [a, c, b]
+        }
+    };
     // Quads of `strip` over rows `first..first + rows`, every `step` rows.
     let quads = |strip: &[usize], first: usize, rows: usize, step: usize| {
         let mut out = Vec::new();
@@ -298,7 +309,8 @@ fn grid(
                 let (c, d) = (index(r + step, j), index(r + step, j + 1));
                 // Columns that collapsed at both rows leave nothing to draw.
                 if pos[a as usize] != pos[b as usize] || pos[c as usize] != pos[d as usize] {
-                    out.extend([a, b, d, a, d, c]);
+                    out.extend(facing_up([a, b, d]));
+                    out.extend(facing_up([a, d, c]));
                 }
             }
         }
