@@ -4,7 +4,8 @@
 # does not blur. It runs `rivernav bench camera` (half the frames one view per submission,
 # half in batches of 8) at two lengths and divides the difference by the extra frames, so
 # that world generation, shader compilation and the shadow-map and lightmap bakes cancel out.
-# Counts are not times (a texture gather is one instruction), so confirm a change with
+# Counts are not times (a texture gather is one instruction), and the total varies by about
+# 0.3 M per frame between runs (threads waiting on each other), so confirm a change with
 # alternating timed runs as well. Software Vulkan only: callgrind runs lavapipe's threads
 # one at a time, ~100x slower.
 #
@@ -31,14 +32,19 @@ python3 - "$out/20" "$out/40" <<'EOF'
 import re, subprocess, sys
 
 def costs(path):
+    """(total, [(function, instructions)]) of one callgrind profile."""
     text = subprocess.run(["callgrind_annotate", "--inclusive=no", "--threshold=100", path],
                           capture_output=True, text=True, check=True).stdout
-    rows = []
+    total, rows = 0, []
     for line in text.splitlines():
-        m = re.match(r"\s*([\d,]+)\s+\([^)]*\)\s+(.*)$", line)
-        if m and "PROGRAM TOTALS" not in line:
+        m = re.match(r"\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(.*)$", line)
+        if not m:
+            continue
+        if "PROGRAM TOTALS" in line:
+            total = int(m.group(1).replace(",", ""))
+        else:
             rows.append((m.group(2), int(m.group(1).replace(",", ""))))
-    return rows
+    return total, rows
 
 def keyed(rows):
     # JIT code sits at addresses that shift between runs; pair those by their order.
@@ -49,12 +55,15 @@ def keyed(rows):
             named[k] = named.get(k, 0) + v
     return [v for _, v in jit], named
 
-(ja, na), (jb, nb) = keyed(costs(sys.argv[1])), keyed(costs(sys.argv[2]))
+(ta, ra), (tb, rb) = costs(sys.argv[1]), costs(sys.argv[2])
 extra = 2 * (40 - 20)  # frames: one view each, then as many again in batches
+total = (tb - ta) / extra
+print(f"{total / 1e6:.2f} M instructions per frame (320x240, map5)")
+(ja, na), (jb, nb) = keyed(ra), keyed(rb)
+if len(ja) != len(jb):
+    sys.exit(f"the two runs compiled {len(ja)} and {len(jb)} pieces of JIT code: no breakdown")
 per = [(f"JIT code #{i}", (b - a) / extra) for i, (a, b) in enumerate(zip(ja, jb))]
 per += [(k, (nb.get(k, 0) - na.get(k, 0)) / extra) for k in set(na) | set(nb)]
-total = sum(v for _, v in per)
-print(f"{total / 1e6:.2f} M instructions per frame (320x240, map5)")
 for k, v in sorted(per, key=lambda kv: -kv[1])[:10]:
     print(f"  {v / 1e6:7.3f} M  {100 * v / total:4.1f} %  {k[:90]}")
 EOF
