@@ -22,8 +22,9 @@ command -v valgrind >/dev/null || { echo "valgrind is missing: apt-get install v
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp}
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-# Once outside valgrind, so that Mesa's shader cache holds every pipeline before counting.
-"$bin" bench camera --frames 16 --json >/dev/null
+# Twice outside valgrind, so that Mesa's shader cache holds every pipeline before counting
+# (it writes in the background, and a process that exits early leaves some entries out).
+for _ in 1 2; do "$bin" bench camera --frames 16 --json >/dev/null; done
 for n in 20 40; do
   valgrind --tool=callgrind --callgrind-out-file="$out/$n" "$bin" bench camera --frames "$n" --json \
     >/dev/null 2>"$out/$n.log" || { cat "$out/$n.log" >&2; exit 1; }
@@ -58,12 +59,17 @@ def keyed(rows):
 (ta, ra), (tb, rb) = costs(sys.argv[1]), costs(sys.argv[2])
 extra = 2 * (40 - 20)  # frames: one view each, then as many again in batches
 total = (tb - ta) / extra
-print(f"{total / 1e6:.2f} M instructions per frame (320x240, map5)")
 (ja, na), (jb, nb) = keyed(ra), keyed(rb)
 if len(ja) != len(jb):
-    sys.exit(f"the two runs compiled {len(ja)} and {len(jb)} pieces of JIT code: no breakdown")
+    sys.exit(f"the two runs compiled {len(ja)} and {len(jb)} pieces of JIT code: run again")
 per = [(f"JIT code #{i}", (b - a) / extra) for i, (a, b) in enumerate(zip(ja, jb))]
 per += [(k, (nb.get(k, 0) - na.get(k, 0)) / extra) for k in set(na) | set(nb)]
+# A function that ran less in the longer run means the shorter one compiled shaders that the
+# cache did not hold yet (LLVM), which would make the difference too small.
+fewer = [k for k, v in per if v < -0.05e6]
+if fewer:
+    sys.exit(f"the 20-frame run did work the 40-frame run did not ({fewer[0][:60]}): run again")
+print(f"{total / 1e6:.2f} M instructions per frame (320x240, map5)")
 for k, v in sorted(per, key=lambda kv: -kv[1])[:10]:
     print(f"  {v / 1e6:7.3f} M  {100 * v / total:4.1f} %  {k[:90]}")
 EOF
