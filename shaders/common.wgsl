@@ -87,12 +87,21 @@ fn noise_lod(p: vec3<f32>, n: vec3<f32>, scale: f32) -> f32 {
     return clamp(log2(footprint / texel), 0.0, 8.0);
 }
 
-// The baked ground under `xy`: rgb albedo, a the sunlight reaching the ground (over the
-// river: the water surface). The albedo is stored as its square root, for precision.
+// Exposed radiance that the lightmap's 8 bits span (the tone curve is nearly flat above).
+const GROUND_RANGE: f32 = 4.0;
+
+// The lightmap's encoding of the ground's radiance: exposed, scaled to GROUND_RANGE and
+// stored as its square root, so that dark ground keeps its precision.
+fn ground_encode(radiance: vec3<f32>) -> vec3<f32> {
+    return sqrt(clamp(radiance * (g.sun_colour.w / GROUND_RANGE), vec3<f32>(0.0), vec3<f32>(1.0)));
+}
+
+// The baked ground under `xy`: rgb the radiance of the lit ground (before the fine grain and
+// the fog), a the sunlight reaching the ground (over the river: the water surface).
 fn ground_at(xy: vec2<f32>) -> vec4<f32> {
     let uv = vec2<f32>((xy.x - g.lightmap.x) * g.lightmap.z, (g.lightmap.y - xy.y) * g.lightmap.w);
     let t = textureSampleLevel(lightmap_tex, lightmap_sampler, uv, 0.0);
-    return vec4<f32>(t.rgb * t.rgb, t.a);
+    return vec4<f32>(t.rgb * t.rgb * (GROUND_RANGE / g.sun_colour.w), t.a);
 }
 
 // --- light -------------------------------------------------------------------------------

@@ -1,15 +1,13 @@
-// Terrain: banks and forest floor. The procedural ground colour and the sunlight reaching it
-// are baked once per world into the lightmap (`fs_terrain_bake`); views read that and add a
-// fine grain (`fs_terrain`). Beyond the planted band undergrowth thickens and the hills are
+// Terrain: banks and forest floor. The ground's lit colour (procedural albedo under the sky
+// and the sun, with the shadows) is baked once per world into the lightmap
+// (`fs_terrain_bake`); views read that and add a fine grain (`fs_terrain`). Beyond the planted band undergrowth thickens and the hills are
 // shaded as forest seen from afar.
 
 struct TerrainOut {
     @builtin(position) clip: vec4<f32>,
-    @location(0) world: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) cover: f32,
-    @location(3) fog: vec4<f32>,
-    @location(4) grain_lod: f32,
+    @location(0) ground: vec2<f32>,
+    @location(1) fog: vec4<f32>,
+    @location(2) grain_lod: f32,
 };
 
 struct BakeOut {
@@ -25,16 +23,10 @@ struct BakeOut {
 const GRAIN_SCALE: f32 = 11.0;
 
 @vertex
-fn vs_terrain(
-    @location(0) pos: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(4) cover: f32,
-) -> TerrainOut {
+fn vs_terrain(@location(0) pos: vec3<f32>, @location(1) normal: vec3<f32>) -> TerrainOut {
     var o: TerrainOut;
     o.clip = g.clip_from_world * vec4<f32>(pos, 1.0);
-    o.world = pos;
-    o.normal = normal;
-    o.cover = cover;
+    o.ground = pos.xy;
     o.fog = fog_at(pos);
     o.grain_lod = noise_lod(pos, normal, GRAIN_SCALE);
     return o;
@@ -93,28 +85,29 @@ fn albedo(p: vec3<f32>, n: vec3<f32>, bank: f32, beyond: f32, cover: f32) -> vec
     return c * (1.0 - 0.55 * smoothstep(0.4, 0.0, p.z));
 }
 
-// Into the lightmap, once per world: colour (square root), and the sunlight on the ground
-// or, over the river, on the water surface.
+// Into the lightmap, once per world: the ground's radiance (lit albedo; see `ground_at`), and
+// the sunlight on the ground or, over the river, on the water surface. Both the sky's and the
+// sun's light on a matte surface are the same from every direction, so nothing here depends
+// on the view.
 @fragment
 fn fs_terrain_bake(i: BakeOut) -> @location(0) vec4<f32> {
     let n = normalize(i.normal);
     let wet = i.world.z < 0.0;
     let receiver = select(i.world, vec3<f32>(i.world.xy, 0.0), wet);
     let lit = sunlit(receiver, select(n, UP, wet));
-    return vec4<f32>(sqrt(albedo(i.world, n, i.bank, i.beyond, i.cover)), lit);
+    let occlusion = 1.0 - 0.45 * min(i.cover, 1.0);
+    let light = sky_light(n) * occlusion + sun_light(n, lit);
+    let radiance = albedo(i.world, n, i.bank, i.beyond, i.cover) * light;
+    return vec4<f32>(ground_encode(radiance), lit);
 }
 
 @fragment
 fn fs_terrain(i: TerrainOut) -> @location(0) vec4<f32> {
-    let n = normalize(i.normal);
-    let ground = ground_at(i.world.xy);
-    var c = ground.rgb;
+    var c = ground_at(i.ground).rgb;
     // Past a few mip levels the grain has averaged out: skip the fetch.
     if (i.grain_lod < 5.0) {
-        let grain = noise_at(i.world.xy * GRAIN_SCALE, i.grain_lod);
+        let grain = noise_at(i.ground * GRAIN_SCALE, i.grain_lod);
         c = c * (0.7 + 0.3 * grain.b + 0.3 * grain.a);
     }
-    let occlusion = 1.0 - 0.45 * min(i.cover, 1.0);
-    let radiance = c * (sky_light(n) * occlusion + sun_light(n, ground.a));
-    return encode(fogged(radiance, i.fog), LABEL_GROUND);
+    return encode(fogged(c, i.fog), LABEL_GROUND);
 }
