@@ -1,23 +1,47 @@
-// Impostors: far trees and bushes as camera-facing quads. Fragments cut out a lumpy ellipse
+// Impostors: far trees and bushes as camera-facing triangles. Fragments cut out a lumpy ellipse
 // (or tiered cones for conifers), shaded as if round, and the trunk below it.
 
 struct ImpostorOut {
     @builtin(position) clip: vec4<f32>,
-    // Offset from the canopy centre in the quad's plane, m.
+    // Offset from the canopy centre in the impostor's plane, m.
     @location(0) offset: vec2<f32>,
     @location(1) @interpolate(flat) right: vec3<f32>,
     @location(2) @interpolate(flat) facing: vec3<f32>,
-    // Palette slot, tint, seed.
-    @location(3) @interpolate(flat) material: vec3<f32>,
+    // Palette slot, tint, seed, how far the trunk reaches below the centre (m).
+    @location(3) @interpolate(flat) material: vec4<f32>,
     // Canopy radii (m), trunk half width (m), trunk material.
     @location(4) @interpolate(flat) size: vec4<f32>,
     @location(5) fog: vec4<f32>,
     @location(6) @interpolate(flat) leaf_lod: f32,
 };
 
-// Quad margins around the canopy's radii.
-const MARGIN_H: f32 = 1.15;
-const MARGIN_V: f32 = 1.1;
+// The crown's outline lies within this radius, in units of its radii.
+const CROWN_R: f32 = 1.02;
+// The trunk reaches at least this far below the centre, in units of the vertical radius.
+const TRUNK_MIN: f32 = 1.1;
+
+// Corner `vi` of the one triangle that holds an impostor, in units of the crown's radii: the
+// crown (radius CROWN_R) and the trunk below it (half width `tw`, down to `-t`). One triangle
+// instead of a quad: lavapipe shades each 4×4 block once per triangle touching it, and most
+// impostors are a few blocks wide. Round crowns sit in a triangle pointing down, its sides
+// tangent to the crown; conifers in one pointing up, through the corners of their tiers.
+fn outline(vi: u32, conifer: bool, t: f32, tw: f32) -> vec2<f32> {
+    let r = CROWN_R;
+    let apex = max(2.0 * r, t + max(r, 2.0 * tw));
+    let down = max(r * sqrt((apex + r) / (apex - r)), tw * (apex + r) / (apex - t));
+    let h = r + t;
+    let tiers = max(max(h / (r + 1.0), 0.78 * h / (r + 0.42)), 0.52 * h / (r - 0.12));
+    let up = max(tiers * 1.02, tw);
+    var corners = array<vec2<f32>, 3>(
+        vec2<f32>(-down, r), vec2<f32>(0.0, -apex), vec2<f32>(down, r),
+    );
+    if (conifer) {
+        corners = array<vec2<f32>, 3>(
+            vec2<f32>(-up, -t), vec2<f32>(up, -t), vec2<f32>(0.0, r),
+        );
+    }
+    return corners[vi];
+}
 
 @vertex
 fn vs_impostor(
@@ -26,16 +50,15 @@ fn vs_impostor(
     @location(1) b: vec4<f32>,
     @location(2) trunk: vec4<f32>,
 ) -> ImpostorOut {
-    var corners = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, 0.0), vec2<f32>(1.0, 0.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, 0.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    let corner = corners[vi];
     let v = to_viewer(a.xyz);
     let facing = normalize(vec3<f32>(v.xy, 0.0) + vec3<f32>(0.0, 0.0, 1e-4));
     let right = normalize(cross(UP, facing));
-    let top = b.x * MARGIN_V;
-    let offset = vec2<f32>(corner.x * a.w * MARGIN_H, mix(-max(trunk.x, top), top, corner.y));
+    let px = pixel_size(a.xyz);
+    let trunk_half = max(trunk.y, 0.5 * px);
+    let bottom = max(trunk.x, b.x * TRUNK_MIN);
+    let slot = floor(b.w);
+    let corner = outline(vi, slot == 4.0, bottom / b.x, trunk_half / a.w);
+    let offset = corner * vec2<f32>(a.w, b.x);
     // Pulled towards the viewer so it hides its own trunk like the round canopy would.
     let world = a.xyz + right * offset.x + UP * offset.y + facing * (a.w * 0.5);
     var o: ImpostorOut;
@@ -43,9 +66,8 @@ fn vs_impostor(
     o.offset = offset;
     o.right = right;
     o.facing = facing;
-    o.material = vec3<f32>(floor(b.w), (fract(b.w) - 0.5) / 0.45, b.z);
-    let px = pixel_size(a.xyz);
-    o.size = vec4<f32>(a.w, b.x, max(trunk.y, 0.5 * px), trunk.z);
+    o.material = vec4<f32>(slot, (fract(b.w) - 0.5) / 0.45, b.z, bottom);
+    o.size = vec4<f32>(a.w, b.x, trunk_half, trunk.z);
     o.fog = fog_at(world);
     // Noise at 60 per unit of the canopy's radius.
     o.leaf_lod = clamp(log2(px * 60.0 * NOISE_TEXELS / NOISE_TILE_M / a.w), 0.0, 8.0);
@@ -81,7 +103,7 @@ fn fs_impostor(i: ImpostorOut) -> @location(0) vec4<f32> {
         let clump = clamp(leaves.g * 0.65 + leaves.a * 0.45 - 0.05, 0.0, 1.0);
         // Far away: no shadow lookup (the wrapped light still shades the side away from the sun).
         c = foliage(i.material.x, i.material.y, 1.0, n, clump, u.y);
-    } else if (i.offset.y < 0.0 && abs(i.offset.x) <= i.size.z) {
+    } else if (i.offset.y < 0.0 && i.offset.y >= -i.material.w && abs(i.offset.x) <= i.size.z) {
         let bark = select(g.palette[6].rgb, vec3<f32>(0.72, 0.70, 0.66), i.size.w > 0.5);
         let n = normalize(i.facing + i.right * (i.offset.x / i.size.z) * 0.8);
         c = bark * (sky_light(n) + sun_light(n, 1.0));

@@ -444,7 +444,7 @@ impl Camera {
         if !sel.impostor.is_empty() {
             pass.set_pipeline(&p.impostor);
             pass.set_vertex_buffer(0, self.canopies.buffer.slice(..));
-            pass.draw(0..6, sel.impostor.clone());
+            pass.draw(0..3, sel.impostor.clone());
         }
         pass.set_pipeline(&p.ribbon);
         pass.set_vertex_buffer(0, self.ribbons.buffer.slice(..));
