@@ -21,12 +21,6 @@ use crate::world::World;
 /// of detail (rows every 1, 2, 4, 8, 16, 32 m), m at the reference focal length.
 const RIBBON_LOD_M: [f32; 5] = [5.0, 10.0, 20.0, 40.0, 80.0];
 
-/// The water is flat and its edges lie under the banks, so it needs no rows closer than every
-/// 8 m (level 3): on the tightest bends (20 m radius) such a chord cuts the edge by < 0.4 m of
-/// the 1.5 m it reaches under the bank. Each row it does not draw is a row of 4×4 blocks that
-/// lavapipe does not shade twice.
-const WATER_FINEST_LOD: usize = 3;
-
 /// A ribbon uploaded to the GPU.
 #[derive(Debug)]
 pub(crate) struct GpuRibbon {
@@ -35,12 +29,10 @@ pub(crate) struct GpuRibbon {
     /// Indices (u32).
     pub indices: wgpu::Buffer,
     groups: Vec<Group>,
-    /// The finest level of detail it is drawn at.
-    finest: usize,
 }
 
 impl GpuRibbon {
-    fn new<V: Pod>(device: &wgpu::Device, label: &str, ribbon: &Ribbon<V>, finest: usize) -> Self {
+    fn new<V: Pod>(device: &wgpu::Device, label: &str, ribbon: &Ribbon<V>) -> Self {
         let upload = |contents: &[u8], usage| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -58,7 +50,6 @@ impl GpuRibbon {
                 wgpu::BufferUsages::INDEX,
             ),
             groups: ribbon.groups.clone(),
-            finest,
         }
     }
 
@@ -78,24 +69,24 @@ impl GpuRibbon {
         let visible = |p: &Piece| {
             view.frustum.sees_box(&p.lo, &p.hi) && view.distance_to_box(&p.lo, &p.hi) <= view.far_m
         };
-        let level = |p: &Piece| {
+        let level = |p: &Piece, finest: usize| {
             lod.unwrap_or_else(|| {
                 let d = view.distance_to_box(&p.lo, &p.hi) / view.lod_scale;
                 RIBBON_LOD_M.iter().take_while(|&&limit| d >= limit).count()
             })
-            .max(self.finest)
+            .max(finest)
         };
         for g in &self.groups {
             if !visible(&g.whole) {
                 continue;
             }
-            let l = level(&g.whole);
+            let l = level(&g.whole, g.finest);
             if l >= CHUNK_LODS {
                 push(&g.whole.lods[l - CHUNK_LODS]);
                 continue;
             }
             for c in g.chunks.iter().filter(|c| visible(c)) {
-                push(&c.lods[level(c).min(CHUNK_LODS - 1)]);
+                push(&c.lods[level(c, g.finest).min(CHUNK_LODS - 1)]);
             }
         }
         out
@@ -200,8 +191,8 @@ impl Scene {
         let bake_bind_group = bind(placeholder);
         Self {
             key: world_key(world),
-            terrain: GpuRibbon::new(device, "terrain", &valley.terrain, 0),
-            water: GpuRibbon::new(device, "water", &valley.water, WATER_FINEST_LOD),
+            terrain: GpuRibbon::new(device, "terrain", &valley.terrain),
+            water: GpuRibbon::new(device, "water", &valley.water),
             vegetation: Vegetation::new(world),
             sun,
             lookup,

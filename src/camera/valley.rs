@@ -33,6 +33,11 @@ const COLUMNS: usize = 12;
 /// covers the last column of the band inside it: where neighbouring bands are drawn at
 /// different levels of detail, the overlap hides the cracks along their shared column.
 const BANDS: [Range<usize>; 3] = [0..4, 3..7, 6..11];
+/// The water is flat and its edges lie under the banks, so it needs no rows closer than every
+/// 8 m (level 3): on the tightest bends (20 m radius) such a chord cuts the edge by < 0.4 m of
+/// the 1.5 m it reaches under the bank. Each row it leaves out is a row of 4×4 blocks that
+/// lavapipe does not shade twice.
+const WATER_FINEST: usize = 3;
 /// How far the water surface reaches under the banks, m.
 const WATER_OVERLAP_M: f32 = 1.5;
 /// A terrain row may run this far into ground that is nearer another part of the river, m.
@@ -110,6 +115,8 @@ pub(crate) struct Group {
     pub whole: Piece,
     /// Its chunks (`CHUNK_LODS` levels each).
     pub chunks: Vec<Piece>,
+    /// The finest level it is drawn at (its strip's).
+    pub finest: usize,
 }
 
 /// A ribbon's vertices, indices and groups, ready to upload.
@@ -236,11 +243,12 @@ fn terrain(world: &World, rows: &[Row], chunks: usize) -> Ribbon<TerrainVertex> 
             }
         }
     }
-    let strips: Vec<Vec<usize>> = (0..2)
+    let strips: Vec<Strip> = (0..2)
         .flat_map(|side| {
-            BANDS
-                .iter()
-                .map(move |b| b.clone().map(|j| side * COLUMNS + j).collect())
+            BANDS.iter().map(move |b| Strip {
+                quads: b.clone().map(|j| side * COLUMNS + j).collect(),
+                finest: 0,
+            })
         })
         .collect();
     let positions: Vec<Vector3<f32>> = vertices.iter().map(|v| Vector3::from(v.pos)).collect();
@@ -272,7 +280,11 @@ fn water(rows: &[Row], chunks: usize) -> Ribbon<WaterVertex> {
         .iter()
         .map(|v| Vector3::new(v.xy[0], v.xy[1], 0.0))
         .collect();
-    let (indices, groups) = grid(&positions, 2, chunks, &[vec![0]]);
+    let strip = Strip {
+        quads: vec![0],
+        finest: WATER_FINEST,
+    };
+    let (indices, groups) = grid(&positions, 2, chunks, &[strip]);
     Ribbon {
         vertices,
         indices,
@@ -280,13 +292,19 @@ fn water(rows: &[Row], chunks: usize) -> Ribbon<WaterVertex> {
     }
 }
 
-/// Indices and groups of a grid of rows of `width` vertices, for `strips` (each a list of quad
-/// columns: quad `j` joins vertex columns `j` and `j + 1`).
+/// Quad columns drawn together (quad `j` joins vertex columns `j` and `j + 1`), and the finest
+/// level of detail they are drawn at.
+struct Strip {
+    quads: Vec<usize>,
+    finest: usize,
+}
+
+/// Indices and groups of a grid of rows of `width` vertices, for `strips`.
 fn grid(
     pos: &[Vector3<f32>],
     width: usize,
     chunks: usize,
-    strips: &[Vec<usize>],
+    strips: &[Strip],
 ) -> (Vec<u32>, Vec<Group>) {
     let index = |r: usize, j: usize| (r * width + j) as u32;
     // Counter-clockwise seen from above, so that the camera can cull the terrain's back faces:
@@ -331,7 +349,7 @@ fn grid(
         for (k, strip) in strips.iter().enumerate() {
             for c in 0..chunks {
                 let start = indices.len() as u32;
-                indices.extend(quads(strip, c * CHUNK_ROWS, CHUNK_ROWS, 1 << lod));
+                indices.extend(quads(&strip.quads, c * CHUNK_ROWS, CHUNK_ROWS, 1 << lod));
                 chunk_lods[k * chunks + c].push(start..indices.len() as u32);
             }
         }
@@ -342,7 +360,7 @@ fn grid(
             for grp in 0..groups_per_strip {
                 let start = indices.len() as u32;
                 let step = 1 << (CHUNK_LODS + lod);
-                indices.extend(quads(strip, grp * group_rows, group_rows, step));
+                indices.extend(quads(&strip.quads, grp * group_rows, group_rows, step));
                 group_lods[k * groups_per_strip + grp].push(start..indices.len() as u32);
             }
         }
@@ -353,17 +371,21 @@ fn grid(
         for grp in 0..groups_per_strip {
             let chunks = (0..GROUP_CHUNKS)
                 .map(|i| {
-                    let (lo, hi) =
-                        bounds_of(strip, (grp * GROUP_CHUNKS + i) * CHUNK_ROWS, CHUNK_ROWS);
+                    let (lo, hi) = bounds_of(
+                        &strip.quads,
+                        (grp * GROUP_CHUNKS + i) * CHUNK_ROWS,
+                        CHUNK_ROWS,
+                    );
                     let lods = chunk_lods.next().unwrap_or_default();
                     Piece { lo, hi, lods }
                 })
                 .collect();
-            let (lo, hi) = bounds_of(strip, grp * group_rows, group_rows);
+            let (lo, hi) = bounds_of(&strip.quads, grp * group_rows, group_rows);
             let lods = group_lods[k * groups_per_strip + grp].clone();
             groups.push(Group {
                 whole: Piece { lo, hi, lods },
                 chunks,
+                finest: strip.finest,
             });
         }
     }
