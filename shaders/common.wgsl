@@ -17,6 +17,7 @@ struct Globals {
     sun_colour: vec4<f32>,
     ambient: vec4<f32>,
     sky_zenith: vec4<f32>,
+    // rgb: the sky at the horizon; w: how far down the image the sky is drawn (clip-space y).
     sky_horizon: vec4<f32>,
     // x: 1 to read the shadow map; y: depth bias; z: normal offset (m).
     shadow: vec4<f32>,

@@ -1,5 +1,5 @@
-// Sky: one full-screen triangle at the far depth, drawn last where nothing else was; sun,
-// glow and a thin layer of clouds.
+// Sky: one triangle at the far depth over the image down to where the ground is always drawn
+// (`View::sky_floor`), drawn last where nothing else was; sun, glow and a thin layer of clouds.
 
 struct SkyOut {
     @builtin(position) clip: vec4<f32>,
@@ -9,7 +9,10 @@ struct SkyOut {
 
 @vertex
 fn vs_sky(@builtin(vertex_index) vi: u32) -> SkyOut {
-    let xy = vec2<f32>(f32((vi << 1u) & 2u), f32(vi & 2u)) * 2.0 - 1.0;
+    // (-1, bottom), (3, bottom), (-1, 2 - bottom): its long side passes through the top right.
+    let bottom = g.sky_horizon.w;
+    let corner = vec2<f32>(f32((vi << 1u) & 2u), f32(vi & 2u));
+    let xy = vec2<f32>(corner.x * 2.0 - 1.0, bottom + corner.y * (1.0 - bottom));
     var o: SkyOut;
     o.clip = vec4<f32>(xy, 0.0, 1.0);
     // A point on the pixel's ray one unit in front of the near plane, minus the eye.

@@ -54,7 +54,8 @@ impl GpuRibbon {
     }
 
     /// The index ranges to draw for `view`: culled, each piece at the level its distance asks
-    /// for (or at `lod` everywhere), neighbouring ranges merged.
+    /// for (or at `lod` everywhere) but never finer than its strip allows, neighbouring ranges
+    /// merged.
     pub fn select(&self, view: &View, lod: Option<usize>) -> Vec<Range<u32>> {
         let mut out: Vec<Range<u32>> = Vec::new();
         let mut push = |r: &Range<u32>| {

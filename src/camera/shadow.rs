@@ -73,6 +73,7 @@ pub(crate) fn sun_view(world: &World, texels: u32) -> (View, ShadowLookup) {
         far_m: f32::INFINITY,
         lod_scale: 1.0,
         frustum: Frustum::of(&clip_from_world),
+        sky_floor: -1.0,
     };
     let lookup = ShadowLookup {
         clip_from_world,

@@ -79,7 +79,7 @@ impl Globals {
             sun_colour: rgb4(l.sun_colour, l.exposure),
             ambient: rgb4(l.ambient, 0.0),
             sky_zenith: rgb4(l.sky_zenith, 0.0),
-            sky_horizon: rgb4(l.sky_horizon, 0.0),
+            sky_horizon: rgb4(l.sky_horizon, view.sky_floor),
             shadow: shadow_v,
             lightmap: lightmap.unwrap_or([0.0; 4]),
             palette: [

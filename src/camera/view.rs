@@ -8,6 +8,12 @@ use crate::flight::FlightState;
 
 /// Focal length at which the level-of-detail distances are tuned (320 px at 90°), pixels.
 const REFERENCE_FOCAL_PX: f32 = 160.0;
+/// Ground nearer than this ahead of the camera is always drawn (the terrain reaches ~120 m
+/// out from the banks and 100 m past the river's ends), m. Below the image line through
+/// it, at `SKY_LOW_Z_M`, no sky can show.
+const SKY_NEAREST_GAP_M: f32 = 70.0;
+/// The lowest ground that line is taken at, m.
+const SKY_LOW_Z_M: f32 = -5.0;
 
 /// One view to render.
 #[derive(Debug, Clone)]
@@ -30,6 +36,10 @@ pub(crate) struct View {
     pub lod_scale: f32,
     /// Culling planes.
     pub frustum: Frustum,
+    /// How far down the image the sky is drawn, in clip-space y (−1: the whole image). The
+    /// sky shader is lavapipe's cheapest draw per pixel, but a full-screen triangle touches
+    /// every 4×4 block to depth-test it.
+    pub sky_floor: f32,
 }
 
 impl View {
@@ -59,6 +69,14 @@ impl View {
         );
         let clip_from_world = proj * world_to_view;
         let focal = p.focal_px();
+        // No roll, so the line is level in the image.
+        let ahead = Vector3::new(forward.x, forward.y, 0.0).normalize() * SKY_NEAREST_GAP_M;
+        let low = clip_from_world * (eye + ahead - Vector3::z() * (eye.z - SKY_LOW_Z_M)).push(1.0);
+        let sky_floor = if low.w > 0.0 {
+            (low.y / low.w).clamp(-1.0, 1.0)
+        } else {
+            -1.0
+        };
         Self {
             world_from_clip: clip_from_world
                 .try_inverse()
@@ -71,6 +89,7 @@ impl View {
             far_m: f,
             lod_scale: focal / REFERENCE_FOCAL_PX,
             frustum: Frustum::of(&clip_from_world),
+            sky_floor,
         }
     }
 
@@ -98,6 +117,7 @@ impl View {
             far_m: f32::INFINITY,
             lod_scale: 1.0,
             frustum: Frustum::of(&clip_from_world),
+            sky_floor: -1.0,
         }
     }
 
