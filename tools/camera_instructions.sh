@@ -64,9 +64,11 @@ if len(ja) != len(jb):
     sys.exit(f"the two runs compiled {len(ja)} and {len(jb)} pieces of JIT code: run again")
 per = [(f"JIT code #{i}", (b - a) / extra) for i, (a, b) in enumerate(zip(ja, jb))]
 per += [(k, (nb.get(k, 0) - na.get(k, 0)) / extra) for k in set(na) | set(nb)]
-# A function that ran less in the longer run means the shorter one compiled shaders that the
-# cache did not hold yet (LLVM), which would make the difference too small.
-fewer = [k for k, v in per if v < -0.05e6]
+# LLVM or JIT code that ran less in the longer run means the shorter one compiled shaders
+# that the cache did not hold yet, which would make the difference too small. lavapipe's own
+# functions are left out of this test: one of them (a wait, it seems) varies by a few million
+# instructions from run to run with the threads' timing and failed three runs in a row.
+fewer = [k for k, v in per if v < -0.05e6 and ("JIT code" in k or "libLLVM" in k)]
 if fewer:
     sys.exit(f"the 20-frame run did work the 40-frame run did not ({fewer[0][:60]}): run again")
 print(f"{total / 1e6:.2f} M instructions per frame (320x240, map5)")
