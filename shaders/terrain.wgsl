@@ -1,7 +1,7 @@
 // Terrain: banks and forest floor. The ground's lit colour (procedural albedo under the sky
 // and the sun, with the shadows) is baked once per world into the lightmap
-// (`fs_terrain_bake`); views read that and add a fine grain (`fs_terrain`). Beyond the planted band undergrowth thickens and the hills are
-// shaded as forest seen from afar.
+// (`fs_terrain_bake`); views read that and add a fine grain (`fs_terrain`). Beyond the
+// planted band undergrowth thickens and the hills are shaded as forest seen from afar.
 
 struct TerrainOut {
     @builtin(position) clip: vec4<f32>,
