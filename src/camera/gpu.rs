@@ -3,6 +3,30 @@
 
 use super::error::CameraError;
 
+/// lavapipe's rasteriser threads per core when `LP_NUM_THREADS` is unset.
+const LAVAPIPE_THREADS_PER_CORE: usize = 2;
+
+/// Gives lavapipe twice as many rasteriser threads as there are cores, unless
+/// `LP_NUM_THREADS` is set already. Its default, one per core, rendered one view per
+/// submission 1.10× slower here (20 paired rounds on 2 cores, README "Measured"). Other
+/// drivers ignore the variable, and the pixels do not depend on it.
+///
+/// # Safety
+/// It changes the process environment, so no other thread may be running: call it first
+/// thing in `main`.
+pub unsafe fn prefer_more_lavapipe_threads() {
+    if std::env::var_os("LP_NUM_THREADS").is_none() {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // SAFETY: the caller guarantees that this is the only thread.
+        unsafe {
+            std::env::set_var(
+                "LP_NUM_THREADS",
+                (cores * LAVAPIPE_THREADS_PER_CORE).to_string(),
+            )
+        };
+    }
+}
+
 /// An opened graphics device and its queue. Cheap to clone (wgpu handles are shared).
 #[derive(Debug, Clone)]
 pub struct Gpu {

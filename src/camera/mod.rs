@@ -28,7 +28,7 @@ pub use camera::{Camera, Capture, MAX_VIEWS};
 pub use downsample::{NETWORK_INPUT_PX, downsample, network_input};
 pub use error::CameraError;
 pub use frame::Frame;
-pub use gpu::Gpu;
+pub use gpu::{Gpu, prefer_more_lavapipe_threads};
 pub use label::{Label, LabelImage};
 pub use params::CameraParams;
 pub use sensor::Sensor;

@@ -513,13 +513,18 @@ fn camera(args: &CameraArgs) -> anyhow::Result<()> {
     let batch_fps = states.len() as f64 / started.elapsed().as_secs_f64();
     let adapter = cam.gpu().adapter_name();
     let (w, h) = (cam.params().width, cam.params().height);
+    // lavapipe's rasteriser threads (`main` sets them unless the caller did); others ignore it.
+    let lp_threads = std::env::var("LP_NUM_THREADS").ok();
     if args.json {
         println!(
             "{}",
-            json!({"fps": fps, "batch_fps": batch_fps, "batch_views": args.batch, "adapter": adapter, "width": w, "height": h, "frames": states.len()})
+            json!({"fps": fps, "batch_fps": batch_fps, "batch_views": args.batch, "adapter": adapter, "lp_num_threads": lp_threads, "width": w, "height": h, "frames": states.len()})
         );
     } else {
-        println!("bench camera ({w}×{h}, map5, readback included) on {adapter}");
+        let threads = lp_threads
+            .map(|t| format!(", LP_NUM_THREADS={t}"))
+            .unwrap_or_default();
+        println!("bench camera ({w}×{h}, map5, readback included) on {adapter}{threads}");
         println!("  one view per submission  {fps:>9.0} frames/s");
         let views = format!("{} views per submission", args.batch);
         println!("  {views:<24} {batch_fps:>9.0} frames/s");
