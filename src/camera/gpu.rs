@@ -8,7 +8,7 @@ const LAVAPIPE_THREADS_PER_CORE: usize = 2;
 
 /// Gives lavapipe twice as many rasteriser threads as there are cores, unless
 /// `LP_NUM_THREADS` is set already. Its default, one per core, rendered one view per
-/// submission 1.10× slower here (20 paired rounds on 2 cores, README "Measured"). Other
+/// submission 1.10× slower here (16 paired rounds on 2 cores, README "Measured"). Other
 /// drivers ignore the variable, and the pixels do not depend on it.
 ///
 /// # Safety
