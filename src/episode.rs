@@ -161,6 +161,9 @@ pub struct Episode<'a> {
     pilot_takes_over: bool,
     rng: ChaCha8Rng,
     frame: Option<Frame>,
+    /// A respawn happened: the agent forgets its earlier frames before the next one (not at
+    /// once, so that its features and explanation of the step stay readable after it).
+    reset_agent: bool,
     summary: Summary,
     done: bool,
 }
@@ -187,6 +190,7 @@ impl<'a> Episode<'a> {
             pilot_takes_over: true,
             rng,
             frame: None,
+            reset_agent: false,
             summary: Summary {
                 steps: 0,
                 sim_time_s: 0.0,
@@ -270,6 +274,11 @@ impl<'a> Episode<'a> {
         let observed = self.state;
         let observed_coord = self.coord;
 
+        if std::mem::take(&mut self.reset_agent)
+            && let Some(a) = self.agent.as_mut()
+        {
+            a.reset();
+        }
         // Observe.
         self.frame = self.sensor.as_mut().map(|s| s.observe(world, &observed));
         // Decide.
@@ -440,9 +449,7 @@ impl<'a> Episode<'a> {
         if let Some(p) = self.pilot.as_mut() {
             p.reset();
         }
-        if let Some(a) = self.agent.as_mut() {
-            a.reset();
-        }
+        self.reset_agent = true;
     }
 }
 

@@ -259,3 +259,55 @@ fn respawn_mode_counts_every_failure_and_goes_on() {
     assert_eq!(s.failures.len(), 3);
     assert!(s.finished);
 }
+
+/// Flies straight and keeps "features" of its last command, `[commands, resets]`, until
+/// it is reset, as the ridge controller keeps its window features.
+struct Remembering {
+    commands: f32,
+    resets: f32,
+    features: Option<Vec<f32>>,
+}
+
+impl rivernav::policy::Controller for Remembering {
+    fn name(&self) -> &str {
+        "remembering"
+    }
+    fn command(&mut self, _obs: &rivernav::policy::Observation<'_>) -> f32 {
+        self.commands += 1.0;
+        self.features = Some(vec![self.commands, self.resets]);
+        0.0
+    }
+    fn reset(&mut self) {
+        self.resets += 1.0;
+        self.features = None;
+    }
+    fn features(&self) -> Option<&[f32]> {
+        self.features.as_deref()
+    }
+}
+
+#[test]
+fn the_agents_features_outlast_a_respawn_step_and_it_is_reset_before_the_next_frame() {
+    let world = straight_river(&[(30.0, 0.0), (90.0, 0.0)]);
+    let cfg = EpisodeConfig {
+        on_failure: rivernav::episode::OnFailure::Respawn,
+        ..config(0)
+    };
+    let agent = Remembering {
+        commands: 0.0,
+        resets: 0.0,
+        features: None,
+    };
+    let mut e = Episode::new(&world, cfg).with_agent(Box::new(agent));
+    let mut respawns = 0.0;
+    while let Some(r) = e.step() {
+        let f = e.agent().and_then(|a| a.features()).map(<[f32]>::to_vec);
+        let f = f.expect("every step leaves the features of its own frame");
+        // Reset once after each earlier respawn, before this step's command.
+        assert_eq!(f[1], respawns, "step {}", r.step);
+        if r.events.contains(&Event::Respawn) {
+            respawns += 1.0;
+        }
+    }
+    assert_eq!(respawns, 2.0);
+}

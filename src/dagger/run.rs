@@ -450,11 +450,6 @@ fn fly_unit(
         let processing_ms = episode.agent().and_then(|a| a.processing_ms());
         timings.inference_s += f64::from(processing_ms.unwrap_or(0.0)) / 1e3;
         metrics.push(&r, processing_ms);
-        if r.events.contains(&crate::episode::Event::Respawn)
-            && let Some(x) = extractor.as_mut()
-        {
-            x.reset();
-        }
         let frame = episode.frame().expect("the episode has a camera");
         let t = Instant::now();
         let features = match extractor.as_mut() {
@@ -466,6 +461,12 @@ fn fly_unit(
                 .unwrap_or_default(),
             None => Vec::new(),
         };
+        // After a respawn the next frame's flow starts afresh, as the agent's does.
+        if r.events.contains(&crate::episode::Event::Respawn)
+            && let Some(x) = extractor.as_mut()
+        {
+            x.reset();
+        }
         timings.features_s += t.elapsed().as_secs_f64();
         let keep = match (has_agent, config.mode) {
             (false, _) | (true, Mode::Classic) => true,
