@@ -60,42 +60,37 @@ fn view_screenshots_a_laid_out_recording_and_exits_cleanly() {
     );
 
     let x = Xvfb::start();
-    let png = dir.path().join("shot.png");
-    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
-        .args([
-            "view",
-            rrd.to_str().unwrap(),
-            "--screenshot-to",
-            png.to_str().unwrap(),
-            "--window-size",
-            "1024x640",
-        ])
-        .env("DISPLAY", &x.1)
-        .env("XDG_RUNTIME_DIR", "/tmp")
-        .env_remove("WAYLAND_DISPLAY")
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "view failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let img = image::open(&png).expect("a PNG").to_rgb8();
-    assert!(
-        img.width() >= 1024 && img.height() >= 640,
-        "{}x{}",
-        img.width(),
-        img.height()
-    );
-    // A laid-out viewer is not a blank window: many distinct colours.
-    let mut colours: Vec<[u8; 3]> = img.pixels().step_by(97).map(|p| p.0).collect();
-    colours.sort();
-    colours.dedup();
-    assert!(
-        colours.len() > 200,
-        "only {} colours: blank window?",
-        colours.len()
-    );
+    // A scratch data folder: the window geometry that eframe may persist stays out of the
+    // user's, and a second size shows that an earlier run's is not restored.
+    let data = dir.path().join("data");
+    for (size, [w, h]) in [("1024x640", [1024, 640]), ("1200x700", [1200, 700])] {
+        let png = dir.path().join(format!("shot-{size}.png"));
+        let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+            .args(["view", rrd.to_str().unwrap(), "--screenshot-to"])
+            .args([png.to_str().unwrap(), "--window-size", size])
+            .env("DISPLAY", &x.1)
+            .env("XDG_RUNTIME_DIR", "/tmp")
+            .env("XDG_DATA_HOME", &data)
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "view failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = image::open(&png).expect("a PNG").to_rgb8();
+        assert_eq!([img.width(), img.height()], [w, h], "--window-size {size}");
+        // A laid-out viewer is not a blank window: many distinct colours.
+        let mut colours: Vec<[u8; 3]> = img.pixels().step_by(97).map(|p| p.0).collect();
+        colours.sort();
+        colours.dedup();
+        assert!(
+            colours.len() > 200,
+            "only {} colours: blank window?",
+            colours.len()
+        );
+    }
 }
 
 #[test]

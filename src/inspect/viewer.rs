@@ -106,10 +106,14 @@ pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, View
     let token = re_viewer::MainThreadToken::i_promise_i_am_on_the_main_thread();
     let mut native = re_viewer::native::eframe_options(None);
     let [w, h] = options.window_size.unwrap_or([1280.0, 720.0]);
+    // The window is the size asked for, never one that eframe restored from an earlier run,
+    // and what eframe keeps goes to rivernav's own folder, not the user's Rerun viewer's.
+    native.persist_window = false;
     native.viewport = native
         .viewport
         .with_inner_size([w, h])
-        .with_title("rivernav");
+        .with_title("rivernav")
+        .with_app_id("rivernav");
     let report = std::sync::Arc::new(std::sync::Mutex::new(None::<f64>));
     let screenshot_error = std::sync::Arc::new(std::sync::Mutex::new(None::<String>));
     let (report_in, error_in) = (report.clone(), screenshot_error.clone());
