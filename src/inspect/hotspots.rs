@@ -384,11 +384,9 @@ impl HotspotReport {
                     .map(|f| map_xy(f.failure.position.x, f.failure.position.y)),
             )
             .with_radii([0.8])
+            // Unlabelled: every failure lies in a hot-spot, whose label names who failed
+            // and why (a label of their own stood on top of it).
             .with_colors(here.iter().map(|f| cause_colour(f.failure.cause)))
-            .with_labels(
-                here.iter()
-                    .map(|f| format!("{}: {}", f.flown_by, f.tags.join(", "))),
-            )
             .with_draw_order(20.0),
         )?;
         let spots: Vec<(usize, &Hotspot)> = self
@@ -413,10 +411,16 @@ impl HotspotReport {
             .with_colors([[255, 255, 255]])
             .with_radii([0.3])
             .with_labels(spots.iter().map(|(k, h)| {
+                let mut who = BTreeMap::new();
+                for &i in &h.failures {
+                    *who.entry(self.failures[i].flown_by.clone()).or_default() += 1;
+                }
+                let n = h.failures.len();
+                let plural = if n == 1 { "" } else { "s" };
                 format!(
-                    "#{}: {} failures ({})",
+                    "#{}: {n} failure{plural}, {} ({})",
                     k + 1,
-                    h.failures.len(),
+                    top_tags(&who),
                     top_tags(&h.tags)
                 )
             }))
