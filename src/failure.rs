@@ -37,7 +37,7 @@ impl FailureCause {
     ];
 
     /// Snake-case name.
-    pub fn name(self) -> &'static str {
+    pub const fn name(self) -> &'static str {
         match self {
             FailureCause::Trunk => "trunk",
             FailureCause::Canopy => "canopy",
@@ -72,6 +72,23 @@ pub struct Failure {
 
 /// Below this share of water pixels, a frame has "no river in view".
 pub const NO_RIVER_IN_VIEW: f32 = 0.02;
+/// The tag of a failure with no river in view.
+pub const NO_RIVER_IN_VIEW_TAG: &str = "no_river_in_view";
+/// The tag of a failure in a tree's shadow.
+pub const IN_SHADOW_TAG: &str = "in_shadow";
+
+/// Every tag a failure can carry (`Failure::tags`), in the order hot-spot charts show them:
+/// the causes, thin branches first, then the circumstances.
+pub const TAGS: [&str; 8] = [
+    FailureCause::Branch.name(),
+    FailureCause::Trunk.name(),
+    FailureCause::Canopy.name(),
+    FailureCause::Bush.name(),
+    FailureCause::Bank.name(),
+    FailureCause::LeftRiver.name(),
+    NO_RIVER_IN_VIEW_TAG,
+    IN_SHADOW_TAG,
+];
 
 impl Failure {
     /// The failure's tags for hot-spot statistics: its cause, then `no_river_in_view` and
@@ -79,10 +96,10 @@ impl Failure {
     pub fn tags(&self) -> Vec<&'static str> {
         let mut tags = vec![self.cause.name()];
         if self.water_in_view.is_some_and(|w| w < NO_RIVER_IN_VIEW) {
-            tags.push("no_river_in_view");
+            tags.push(NO_RIVER_IN_VIEW_TAG);
         }
         if self.in_shadow {
-            tags.push("in_shadow");
+            tags.push(IN_SHADOW_TAG);
         }
         tags
     }

@@ -2,9 +2,10 @@
 //! Properties with tolerances, no exact-pixel goldens. Fails when there is no adapter.
 
 use nalgebra::{Vector2, Vector3};
-use rivernav::camera::{Camera, CameraParams, Frame, Label, LabelImage, Sensor, network_input};
+use rivernav::camera::{Camera, CameraParams, Label, LabelImage, network_input};
 use rivernav::episode::spawn_state;
 use rivernav::flight::{FlightParams, FlightState};
+use rivernav::observation::{Frame, Sensor};
 use rivernav::world::{MapSpec, Species, Tree, World, catalogue, resolve};
 
 fn camera() -> Camera {

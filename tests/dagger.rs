@@ -7,11 +7,11 @@ use std::time::{Duration, Instant};
 
 use rivernav::camera::{Camera, CameraParams};
 use rivernav::dagger::{
-    ControllerKind, DaggerConfig, DataSample, Mode, RunOptions, TrainingBudget, chunk_path,
-    dataset_dir, read_all, run, weights_dir,
+    DaggerConfig, DataSample, Mode, RunOptions, TrainingBudget, chunk_path, dataset_dir, read_all,
+    run, weights_dir,
 };
 use rivernav::pilot::PilotProfile;
-use rivernav::policy::assets_dir;
+use rivernav::policy::{ControllerKind, assets_dir};
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rivernav"))

@@ -4,31 +4,43 @@ mod common;
 
 use std::hash::{Hash, Hasher};
 
-use common::{config, fly_pilot, fly_straight, straight_river};
-use rivernav::episode::{Episode, EpisodeConfig, Event, Start};
+use common::{config, fly_pilot, fly_straight, keep_records, straight_river};
+use rivernav::episode::{EpisodeConfig, Event, Start, StepRecord};
 use rivernav::failure::{FailureCause, FailureRules};
 use rivernav::flight::FlightParams;
 use rivernav::pilot::{Control, Pilot, PilotProfile};
+use rivernav::runner::{EachStep, FlightRun, HookError, StepView};
 use rivernav::world::{Difficulty, MapSpec, World, catalogue, resolve};
 
-fn trajectory_hash(world: &World, seed: u64) -> u64 {
+/// The hash of a trajectory's positions and commands, bit for bit.
+fn hash_of(records: &[StepRecord]) -> u64 {
     let mut h = std::collections::hash_map::DefaultHasher::new();
-    let e = Episode::new(
+    for r in records {
+        for v in r.position {
+            v.to_bits().hash(&mut h);
+        }
+        r.executed_dps.to_bits().hash(&mut h);
+    }
+    h.finish()
+}
+
+fn trajectory_hash(world: &World, seed: u64) -> u64 {
+    let mut records = Vec::new();
+    let mut keep = keep_records(&mut records);
+    FlightRun::new(
         world,
+        "test",
         EpisodeConfig {
             seed,
             start: Start::Random,
             ..Default::default()
         },
     )
-    .with_pilot(Pilot::new(PilotProfile::beginner(), seed));
-    e.run(|r, _| {
-        for v in r.position {
-            v.to_bits().hash(&mut h);
-        }
-        r.executed_dps.to_bits().hash(&mut h);
-    });
-    h.finish()
+    .pilot(Pilot::new(PilotProfile::beginner(), seed))
+    .hook(&mut keep)
+    .run()
+    .expect("a flight without a camera");
+    hash_of(&records)
 }
 
 #[test]
@@ -203,11 +215,15 @@ fn the_expert_flies_every_paper_height() {
 #[test]
 fn yaw_commands_are_clamped_and_speed_is_constant() {
     let world = straight_river(&[]);
-    let e = Episode::new(&world, config(0)).with_agent(Box::new(rivernav::policy::Straight {
-        yaw_rate_dps: 300.0,
-    }));
     let mut records = Vec::new();
-    e.run(|r, _| records.push(r.clone()));
+    let mut keep = keep_records(&mut records);
+    FlightRun::new(&world, "test", config(0))
+        .agent(Box::new(rivernav::policy::Straight {
+            yaw_rate_dps: 300.0,
+        }))
+        .hook(&mut keep)
+        .run()
+        .expect("a flight without a camera");
     assert!(records.iter().all(|r| r.executed_dps == 45.0));
     let r = &records[20];
     assert!((r.distance_m - r.t_s * 2.0).abs() < 1e-3);
@@ -221,31 +237,22 @@ fn yaw_commands_are_clamped_and_speed_is_constant() {
 #[test]
 fn random_starts_are_seeded_and_face_downstream() {
     let world = World::generate(&resolve("map2").unwrap());
+    // The first step's record is the start.
     let start = |seed| {
-        Episode::new(
-            &world,
-            EpisodeConfig {
-                seed,
-                start: Start::Random,
-                ..Default::default()
-            },
-        )
-        .state()
-        .progress_m
-    };
-    assert_eq!(start(4), start(4));
-    assert_ne!(start(4), start(5));
-    let e = Episode::new(
-        &world,
-        EpisodeConfig {
-            seed: 4,
+        let config = EpisodeConfig {
+            seed,
             start: Start::Random,
+            max_time_s: Some(0.05),
             ..Default::default()
-        },
-    );
-    let s = e.state();
+        };
+        let (_, records) = fly_straight(&world, None, config);
+        records[0].clone()
+    };
+    assert_eq!(start(4).progress_m, start(4).progress_m);
+    assert_ne!(start(4).progress_m, start(5).progress_m);
+    let s = start(4);
     let river_heading = world.river.heading_at(s.progress_m);
-    assert!((s.heading_rad - river_heading).abs() < 1e-4);
+    assert!((s.heading_deg.to_radians() - river_heading).abs() < 1e-4);
 }
 
 #[test]
@@ -272,7 +279,7 @@ impl rivernav::policy::Controller for Remembering {
     fn name(&self) -> &str {
         "remembering"
     }
-    fn command(&mut self, _obs: &rivernav::policy::Observation<'_>) -> f32 {
+    fn command(&mut self, _obs: &rivernav::observation::Observation<'_>) -> f32 {
         self.commands += 1.0;
         self.features = Some(vec![self.commands, self.resets]);
         0.0
@@ -298,16 +305,21 @@ fn the_agents_features_outlast_a_respawn_step_and_it_is_reset_before_the_next_fr
         resets: 0.0,
         features: None,
     };
-    let mut e = Episode::new(&world, cfg).with_agent(Box::new(agent));
     let mut respawns = 0.0;
-    while let Some(r) = e.step() {
-        let f = e.agent().and_then(|a| a.features()).map(<[f32]>::to_vec);
+    let mut check = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
+        let f = s.agent.and_then(|a| a.features()).map(<[f32]>::to_vec);
         let f = f.expect("every step leaves the features of its own frame");
         // Reset once after each earlier respawn, before this step's command.
-        assert_eq!(f[1], respawns, "step {}", r.step);
-        if r.events.contains(&Event::Respawn) {
+        assert_eq!(f[1], respawns, "step {}", s.record.step);
+        if s.record.events.contains(&Event::Respawn) {
             respawns += 1.0;
         }
-    }
+        Ok(())
+    });
+    FlightRun::new(&world, "test", cfg)
+        .agent(Box::new(agent))
+        .hook(&mut check)
+        .run()
+        .expect("a flight without a camera");
     assert_eq!(respawns, 2.0);
 }

@@ -206,9 +206,10 @@ fn bad_shards_and_scales_are_refused() {
 #[test]
 fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
     use rivernav::camera::{Camera, CameraParams};
-    use rivernav::episode::{Episode, EpisodeConfig};
+    use rivernav::episode::EpisodeConfig;
     use rivernav::eval::{TeachRepeat, teach};
     use rivernav::pilot::PilotProfile;
+    use rivernav::runner::{EachStep, FlightRun, HookError, StepView};
     use rivernav::world::{World, resolve};
 
     let world = World::generate(&resolve("map3").unwrap());
@@ -232,7 +233,8 @@ fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
         &mut camera,
         hfov,
         1.0,
-    );
+    )
+    .expect("the camera renders");
     assert!(
         route.keyframes.len() > 60,
         "{} keyframes",
@@ -240,10 +242,17 @@ fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
     );
     let taught: Vec<[f32; 3]> = route.keyframes.iter().map(|k| k.position).collect();
     let mut flown = Vec::new();
-    let summary = Episode::new(&world, config(1))
-        .with_agent(Box::new(TeachRepeat::new(route)))
-        .with_sensor(&mut camera)
-        .run(|r, _| flown.push(r.position));
+    let mut keep = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
+        flown.push(s.record.position);
+        Ok(())
+    });
+    let summary = FlightRun::new(&world, "map1", config(1))
+        .agent(Box::new(TeachRepeat::new(route)))
+        .sensor(&mut camera)
+        .hook(&mut keep)
+        .run()
+        .expect("the camera renders")
+        .summary;
     assert!(summary.failures.is_empty(), "{:?}", summary.failures);
     assert!(summary.distance_m > 70.0, "{summary:?}");
     let error = |p: &[f32; 3]| {

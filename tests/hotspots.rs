@@ -7,10 +7,13 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use rivernav::camera::{Camera, CameraParams};
-use rivernav::episode::{Episode, EpisodeConfig, FlightMeta, Summary};
+use rivernav::episode::{EpisodeConfig, Summary};
 use rivernav::inspect::{Recording, analyse};
-use rivernav::policy::{Controller, Observation};
-use rivernav::record::{FlightRecorder, RrdFile, Views, flight_blueprint, log_map};
+use rivernav::observation::Observation;
+use rivernav::policy::Controller;
+use rivernav::policy::Views;
+use rivernav::record::{RrdFile, flight_blueprint, log_map};
+use rivernav::runner::{FlightRun, RecordInto};
 use rivernav::world::{Branch, Light, Lighting, World};
 
 /// Turns left at the limit for `turn_s`, then flies straight.
@@ -47,39 +50,22 @@ fn fly_recorded(
         max_time_s: Some(40.0),
         ..common::config(3)
     };
+    let cam_hfov = cam.params().hfov_deg;
     let id = agent.name().to_string();
-    let file = RrdFile::create(
-        path,
-        flight_blueprint(
-            &id,
-            Views {
-                camera: true,
-                network: false,
-            },
-        ),
-    )
-    .unwrap();
+    let file = RrdFile::create(path, flight_blueprint(&id, Views::default())).unwrap();
     log_map(&file.stream, world, None).unwrap();
-    let meta = FlightMeta {
-        rivernav_version: rivernav::VERSION.into(),
-        map: path.file_stem().unwrap().to_string_lossy().into_owned(),
-        map_spec: world.spec.clone(),
-        config: config.clone(),
-        controller: Some(id.clone()),
-        weights_sha256: None,
-        pilot: None,
-    };
-    let hfov = cam.params().hfov_deg;
-    let mut recorder = FlightRecorder::new(&file.stream, &id, &meta, hfov).unwrap();
-    let mut episode = Episode::new(world, config)
-        .with_agent(agent)
-        .with_sensor(cam);
-    while let Some(r) = episode.step() {
-        recorder.record(&r, episode.frame(), None).unwrap();
-    }
-    let summary = episode.summary().clone();
-    drop(episode);
-    recorder.finish(&summary).unwrap();
+    let map = path.file_stem().unwrap().to_string_lossy().into_owned();
+    let summary = FlightRun::new(world, &map, config)
+        .agent(agent)
+        .sensor(cam)
+        .record(RecordInto::Stream {
+            stream: &file.stream,
+            id,
+            hfov_deg: cam_hfov,
+        })
+        .run()
+        .unwrap()
+        .summary;
     file.finish().unwrap();
     summary
 }
@@ -183,7 +169,7 @@ fn each_cause_comes_from_its_scene_and_hotspots_counts_what_the_flights_recorded
         report.failures.len(),
         all.iter().map(|s| s.failures.len()).sum::<usize>()
     );
-    for tag in rivernav::inspect::TAGS {
+    for tag in rivernav::failure::TAGS {
         let expected = all
             .iter()
             .flat_map(|s| &s.failures)

@@ -9,10 +9,12 @@ use std::process::Command;
 use foxglove::McapWriteOptions;
 use foxglove::messages::{CompressedImage, Log, RawImage};
 use prost::Message as _;
-use rivernav::camera::Frame;
 use rivernav::inspect::Recording;
 use rivernav::mcap::to_controller_size;
-use rivernav::policy::{Observation, load_controller, synthetic_frames};
+use rivernav::observation::Frame;
+use rivernav::observation::Observation;
+use rivernav::observation::synthetic_frames;
+use rivernav::policy::ControllerKind;
 
 fn rivernav(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
@@ -70,7 +72,11 @@ fn jpeg_at(frame: &Frame, w: u32, h: u32) -> Vec<u8> {
 
 /// What the controller commands on these encoded frames, decoded the way a reader would.
 fn direct_commands(controller: &str, images: &[Vec<u8>]) -> Vec<f32> {
-    let mut c = load_controller(controller, None).unwrap().controller;
+    let mut c = ControllerKind::parse(controller)
+        .unwrap()
+        .load(None)
+        .unwrap()
+        .controller;
     images
         .iter()
         .enumerate()
@@ -449,7 +455,7 @@ fn ros2_raw_bgr8_images_with_padded_rows_replay_as_the_same_pixels() {
         s(&out),
     ]);
     assert!(ok, "{err}");
-    let mut c = load_controller("ridge", None).unwrap().controller;
+    let mut c = ControllerKind::Ridge.load(None).unwrap().controller;
     let direct: Vec<(i64, f32)> = originals
         .iter()
         .enumerate()

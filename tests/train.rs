@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use rivernav::policy::{BetaVae, MlpHead, Model, ResNet8, RidgeFile};
+use rivernav::nets::{BetaVae, MlpHead, Model, ResNet8, RidgeFile};
 
 /// Runs `rivernav train ARGS…` and fails the test with its stderr when it fails.
 fn train(args: &[&str]) {

@@ -4,7 +4,6 @@
 use std::ops::Range;
 
 use super::error::CameraError;
-use super::frame::Frame;
 use super::gpu::Gpu;
 use super::label::{Label, LabelImage};
 use super::lightmap::Lightmap;
@@ -13,12 +12,13 @@ use super::params::CameraParams;
 use super::pipelines::Pipelines;
 use super::readback::Target;
 use super::scene::{Scene, globals_entry, globals_offset, world_key};
-use super::sensor::Sensor;
 use super::uniforms::{GLOBALS_STRIDE, Globals};
 use super::unit_mesh::{Shape, UnitMeshes};
 use super::vegetation::Selection;
 use super::view::View;
 use crate::flight::FlightState;
+use crate::observation::Frame;
+use crate::observation::{Sensor, SensorError};
 use crate::world::World;
 
 /// Views one submission can hold (uniform slots and target layers); `render_batch` splits
@@ -215,11 +215,6 @@ impl Camera {
         Ok(frame_of(&rgba, w, h))
     }
 
-    /// The error behind the last black frame `Sensor::observe` returned, if any.
-    pub fn take_error(&mut self) -> Option<CameraError> {
-        self.error.take()
-    }
-
     /// The scene of `world`, built (with its shadow map) if it is not cached.
     fn scene_index(&mut self, world: &World) -> usize {
         let key = world_key(world);
@@ -305,29 +300,7 @@ impl Camera {
         let depth = scene.lightmap.bake_depth(&self.gpu.device);
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("lightmap"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &scene.lightmap.view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(0.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let mut pass = colour_pass(&mut encoder, "lightmap", &scene.lightmap.view, &depth);
             pass.set_bind_group(0, &scene.bake_bind_group, &[0]);
             pass.set_pipeline(&self.pipelines.terrain_bake);
             pass.set_vertex_buffer(0, scene.terrain.vertices.slice(..));
@@ -400,29 +373,12 @@ impl Camera {
         let scene = &self.scenes[si];
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         for (i, d) in draws.iter().enumerate() {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("camera"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &target.layer_views[i],
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &target.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(0.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let mut pass = colour_pass(
+                &mut encoder,
+                "camera",
+                &target.layer_views[i],
+                &target.depth_view,
+            );
             pass.set_bind_group(0, &scene.bind_group, &[globals_offset(i)]);
             self.draw_view(&mut pass, scene, d);
         }
@@ -485,7 +441,7 @@ impl Camera {
 
 impl Sensor for Camera {
     /// Renders the frame; if rendering fails, returns a black frame and keeps the error for
-    /// `Camera::take_error`.
+    /// `take_error`.
     fn observe(&mut self, world: &World, state: &FlightState) -> Frame {
         match self.capture(world, state) {
             Ok(c) => {
@@ -508,6 +464,43 @@ impl Sensor for Camera {
     fn water_in_view(&self) -> Option<f32> {
         self.water_in_view
     }
+
+    fn take_error(&mut self) -> Option<SensorError> {
+        self.error.take().map(SensorError::from)
+    }
+}
+
+/// A pass drawing into `colour` with depth test against `depth` (reversed-Z: cleared to
+/// 0), both cleared first; the depth is not kept.
+fn colour_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    colour: &wgpu::TextureView,
+    depth: &wgpu::TextureView,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: colour,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(0.0),
+                store: wgpu::StoreOp::Discard,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
 }
 
 fn frame_of(rgba: &[u8], width: u32, height: u32) -> Frame {

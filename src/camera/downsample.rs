@@ -1,6 +1,6 @@
 //! Area-averaged downsampling, and the controllers' 64×64 input.
 
-use super::frame::Frame;
+use crate::observation::Frame;
 
 /// Side of the networks' square input image, pixels.
 pub const NETWORK_INPUT_PX: u32 = 64;

@@ -2,7 +2,7 @@
 
 use std::ops::Range;
 
-use super::frame::Frame;
+use crate::observation::Frame;
 
 /// What a pixel shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

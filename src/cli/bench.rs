@@ -1,14 +1,12 @@
 //! `rivernav bench …`: measured figures for the closing notes (run in release mode).
 
-use std::time::Instant;
-
 use clap::{Args, Subcommand};
+use rivernav::bench::{
+    BenchStats, bench_camera, bench_controllers, bench_dagger, bench_record, bench_sim,
+};
 use rivernav::camera::{Camera, CameraParams, MAX_VIEWS};
-use rivernav::episode::{Episode, EpisodeConfig, OnFailure, spawn_state};
-use rivernav::flight::FlightParams;
-use rivernav::pilot::{Pilot, PilotProfile};
-use rivernav::policy::Straight;
-use rivernav::world::{TRAINING_MAPS, World, resolve};
+use rivernav::pilot::PilotProfile;
+use rivernav::policy::{ControllerKind, VAE_ENCODER_FILE, assets_dir};
 use serde_json::json;
 
 /// Benchmarks.
@@ -39,8 +37,8 @@ pub struct RecordArgs {
     #[arg(long, default_value = "easy:summer:normal:seed=3:len=250")]
     map: String,
     /// The controller flying (the expert watches and takes over, so the flight is whole).
-    #[arg(long, default_value = "vae")]
-    controller: String,
+    #[arg(long, default_value = "vae", value_parser = super::controller_kind)]
+    controller: ControllerKind,
     /// Where to keep the recording (default: a scratch file, removed afterwards).
     #[arg(long)]
     keep: Option<std::path::PathBuf>,
@@ -70,8 +68,8 @@ pub struct ControllersArgs {
 #[derive(Debug, Args)]
 pub struct DaggerBenchArgs {
     /// Controllers to time, comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = ["ridge".to_string(), "e2e".to_string(), "vae".to_string()])]
-    controllers: Vec<String>,
+    #[arg(long, value_delimiter = ',', default_value = "ridge,e2e,vae", value_parser = super::controller_kind)]
+    controllers: Vec<ControllerKind>,
     /// The pilot.
     #[arg(long, default_value = "11")]
     pilot: String,
@@ -123,411 +121,197 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
     }
 }
 
-/// One headless and one recorded run of the same flight.
-struct RecordPair {
-    headless_s: f64,
-    recorded_s: f64,
-    explain_s: f64,
-    bytes: u64,
-    steps: u64,
-    same_flight: bool,
-}
-
-impl RecordPair {
-    fn overhead(&self) -> f64 {
-        self.recorded_s / self.headless_s - 1.0
-    }
-}
-
-/// The median of `values` (the mean of the middle two for an even count).
-fn median(mut values: Vec<f64>) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    match n {
-        0 => f64::NAN,
-        _ if n % 2 == 1 => values[n / 2],
-        _ => 0.5 * (values[n / 2 - 1] + values[n / 2]),
-    }
-}
-
-/// Flies the same flight headless and recorded, alternately `--repeats` times, and
-/// compares (medians: these machines are shared and noisy).
+/// `bench record`.
 fn record(a: &RecordArgs) -> anyhow::Result<()> {
-    use super::fly::{FlightOpts, views};
-    use rivernav::record::{RrdFile, flight_blueprint};
-    if a.repeats == 0 {
-        anyhow::bail!("--repeats must be at least 1");
-    }
-    let setup = FlightOpts {
-        pilot: Some("expert".into()),
-        seed: 1,
-        ..FlightOpts::on(&a.map)
-    }
-    .setup()?;
-    // Warm up: the scene, its shadow map and the controller's first run are not timed.
-    {
-        let state = spawn_state(&setup.world, 0.0, &setup.config.flight);
-        setup.camera()?.render(&setup.world, &state)?;
-    }
-    let name = Some(a.controller.as_str());
     let path = match &a.keep {
         Some(p) => p.clone(),
         None => std::env::temp_dir().join(format!("rivernav-bench-{}.rrd", std::process::id())),
     };
-    let mut pairs = Vec::with_capacity(a.repeats);
-    for _ in 0..a.repeats {
-        let headless = setup.fly(name, None, None, None, true)?;
-        let started = Instant::now();
-        let rrd = RrdFile::create(&path, flight_blueprint(&a.controller, views(name)))?;
-        setup.log_map(&rrd.stream)?;
-        let recorded = setup.fly(name, None, Some(&rrd.stream), None, true)?;
-        rrd.finish()?;
-        pairs.push(RecordPair {
-            headless_s: headless.wall_s,
-            recorded_s: started.elapsed().as_secs_f64(),
-            explain_s: recorded.explain_s,
-            bytes: std::fs::metadata(&path)?.len(),
-            steps: recorded.summary.steps,
-            same_flight: headless.summary.steps == recorded.summary.steps,
-        });
-    }
+    let result = bench_record(&a.map, a.controller, &path, a.repeats);
     if a.keep.is_none() {
         let _ = std::fs::remove_file(&path);
     }
-    let med = |f: fn(&RecordPair) -> f64| median(pairs.iter().map(f).collect());
-    let (headless_s, recorded_s) = (med(|p| p.headless_s), med(|p| p.recorded_s));
-    let overhead = med(RecordPair::overhead);
-    let explain_s = med(|p| p.explain_s);
-    let logging_s = med(|p| p.recorded_s - p.headless_s - p.explain_s);
-    let (bytes, steps) = (pairs[0].bytes, pairs[0].steps);
-    let mb = bytes as f64 / 1e6;
-    let same_flight = pairs.iter().all(|p| p.same_flight);
+    let b = result?;
+    let mb = b.rrd_bytes as f64 / 1e6;
+    let name = a.controller.name();
     if a.json {
-        println!(
-            "{}",
-            json!({
-                "map": a.map, "controller": a.controller, "steps": steps, "repeats": a.repeats,
-                "headless_s": headless_s, "recorded_s": recorded_s,
-                "overhead": overhead, "explain_s": explain_s, "logging_s": logging_s,
-                "overheads": pairs.iter().map(RecordPair::overhead).collect::<Vec<_>>(),
-                "rrd_bytes": bytes, "rrd_mb": mb, "same_flight": same_flight,
-            })
-        );
-    } else {
-        println!(
-            "bench record ({} on {}, {steps} steps, expert watching; medians of {} alternate runs)",
-            a.controller, a.map, a.repeats
-        );
-        println!("  headless flight            {headless_s:>8.2} s");
-        println!(
-            "  recorded flight            {recorded_s:>8.2} s ({:+.0} %; runs: {})",
-            overhead * 100.0,
-            pairs
-                .iter()
-                .map(|p| format!("{:+.0} %", p.overhead() * 100.0))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-        println!("    explanations (Grad-CAM)                  {explain_s:>6.2} s");
-        println!("    logging (map, reconstruction, encoding, writing) {logging_s:>6.2} s");
-        println!(
-            "  recording size             {mb:>8.1} MB ({:.1} kB per step)",
-            bytes as f64 / 1e3 / steps.max(1) as f64
-        );
+        let mut v = serde_json::to_value(&b)?;
+        v["map"] = json!(a.map);
+        v["controller"] = json!(name);
+        v["rrd_mb"] = json!(mb);
+        println!("{v}");
+        return Ok(());
     }
+    println!(
+        "bench record ({name} on {}, {} steps, expert watching; medians of {} alternate runs)",
+        a.map, b.steps, b.repeats
+    );
+    println!("  headless flight            {:>8.2} s", b.headless_s);
+    println!(
+        "  recorded flight            {:>8.2} s ({:+.0} %; runs: {})",
+        b.recorded_s,
+        b.overhead * 100.0,
+        b.overheads
+            .iter()
+            .map(|o| format!("{:+.0} %", o * 100.0))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "    explanations (Grad-CAM)                  {:>6.2} s",
+        b.explain_s
+    );
+    println!(
+        "    logging (map, reconstruction, encoding, writing) {:>6.2} s",
+        b.logging_s
+    );
+    println!(
+        "  recording size             {mb:>8.1} MB ({:.1} kB per step)",
+        b.rrd_bytes as f64 / 1e3 / b.steps.max(1) as f64
+    );
     Ok(())
 }
 
-/// Times the shipped controllers on synthetic 320×240 frames.
+/// `bench controllers`.
 fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
-    use rivernav::policy::{
-        E2eController, RidgeController, RidgeFile, VaeController, bench_controller,
-        synthetic_frames,
-    };
-    let assets = rivernav::policy::assets_dir();
-    let frames = synthetic_frames();
-    let small: Vec<_> = frames.iter().map(rivernav::policy::input_frame).collect();
-    let mut rows = Vec::new();
-    for (threads, label) in [(1, "one"), (0, "all")] {
-        let mut ridge =
-            RidgeController::new(RidgeFile::load(assets.join("ridge.safetensors"))?.model);
-        ridge.set_threads(threads);
-        let mut e2e = E2eController::load(assets.join("e2e.safetensors"))?;
-        e2e.set_threads(threads);
-        let mut vae = VaeController::load(
-            assets.join("vae.safetensors"),
-            assets.join("vae_head.safetensors"),
-        )?;
-        vae.set_threads(threads);
-        let all: [(&str, &mut dyn rivernav::policy::Controller); 3] =
-            [("ridge", &mut ridge), ("e2e", &mut e2e), ("vae", &mut vae)];
-        for (name, c) in all {
-            let s = bench_controller(c, &frames, a.iterations);
-            let mut row = json!({"controller": name, "threads": label, "mean_ms": s.mean_ms, "std_ms": s.std_ms, "frames": a.iterations});
-            if name != "ridge" {
-                // The network alone, as onnxruntime is timed: frames already 64×64.
-                let n = bench_controller(c, &small, a.iterations);
-                row["network_mean_ms"] = json!(n.mean_ms);
-                row["network_std_ms"] = json!(n.std_ms);
-            }
-            rows.push(row);
-        }
-    }
-    let training = training_throughput(a.train_images)?;
+    let b = bench_controllers(a.iterations, a.train_images)?;
     if a.json {
-        let mut out = serde_json::Map::new();
-        for name in ["ridge", "e2e", "vae"] {
-            let of = |label: &str| {
-                rows.iter()
-                    .find(|r| r["controller"] == name && r["threads"] == label)
-                    .cloned()
-            };
-            let mut entry = of("one").unwrap_or_default();
-            entry["all_threads"] = of("all").unwrap_or_default();
-            out.insert(name.into(), entry);
-        }
-        out.insert("training_images_per_s".into(), json!(training));
-        println!("{}", serde_json::to_string_pretty(&out)?);
-    } else {
-        for (net, ips) in &training {
-            println!("training {net}: {ips:.0} images/s (batch 64, all threads)");
-        }
-        println!(
-            "{:>6} {:>8} {:>10} {:>8} {:>14}",
-            "ctrl", "threads", "mean ms", "std ms", "network ms"
-        );
-        for r in &rows {
-            let network = r["network_mean_ms"]
-                .as_f64()
-                .map_or("-".to_string(), |v| format!("{v:.3}"));
-            println!(
-                "{:>6} {:>8} {:>10.3} {:>8.3} {:>14}",
-                r["controller"].as_str().unwrap_or(""),
-                r["threads"].as_str().unwrap_or(""),
-                r["mean_ms"].as_f64().unwrap_or(f64::NAN),
-                r["std_ms"].as_f64().unwrap_or(f64::NAN),
-                network
-            );
-        }
+        println!("{}", serde_json::to_string_pretty(&b)?);
+        return Ok(());
     }
+    println!("bench controllers on {}", b.cpu);
+    if let Some(t) = &b.training {
+        println!(
+            "training (batch 64, all threads): vae {:.0}, e2e {:.0}, head {:.0} images/s",
+            t.vae_images_per_s, t.e2e_images_per_s, t.head_images_per_s
+        );
+    }
+    println!(
+        "{:>8} {:>8} {:>10} {:>8} {:>14}",
+        "ctrl", "threads", "mean ms", "std ms", "network ms"
+    );
+    for r in &b.controllers {
+        let network = r
+            .network
+            .map_or("-".to_string(), |n| format!("{:.3}", n.mean_ms));
+        println!(
+            "{:>8} {:>8} {:>10.3} {:>8.3} {:>14}",
+            r.controller, r.threads, r.frame.mean_ms, r.frame.std_ms, network
+        );
+    }
+    let row = |what: &str, s: &BenchStats| {
+        println!("{what:<40} {:>8.3} ± {:.3} ms", s.mean_ms, s.std_ms);
+    };
+    row("features alone, one thread", &b.features[0]);
+    row("features alone, all threads", &b.features[1]);
+    row("stock candle batch 1: ResNet-8", &b.candle[0]);
+    row("stock candle batch 1: β-VAE encoder + MLP", &b.candle[1]);
     Ok(())
 }
 
-/// Training throughput, images/s, of the β-VAE and the ResNet-8 over one epoch of `n`
-/// synthetic images at batch 64 on all threads (no hold-out).
-fn training_throughput(n: usize) -> anyhow::Result<Vec<(&'static str, f64)>> {
-    use rivernav::policy::{
-        BetaVae, Model, ResNet8, ResNet8Config, TrainConfig, VaeConfig, synthetic_frames,
-        train_e2e, train_vae,
-    };
-    if n == 0 {
-        return Ok(Vec::new());
-    }
-    let frames = synthetic_frames();
-    let images: Vec<_> = (0..n)
-        .map(|i| rivernav::camera::network_input(&frames[i % frames.len()]))
-        .collect();
-    let labels: Vec<f32> = (0..n).map(|i| (i % 90) as f32 - 45.0).collect();
-    let cfg = TrainConfig {
-        epochs: 1,
-        holdout_fraction: 0.0,
-        ..TrainConfig::default()
-    };
-    let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
-    let t = Instant::now();
-    train_vae(&mut vae, &images, &cfg, &mut |_| {})?;
-    let vae_ips = n as f64 / t.elapsed().as_secs_f64();
-    let mut e2e = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
-    let t = Instant::now();
-    train_e2e(&mut e2e, &images, &labels, &cfg, &mut |_| {})?;
-    let e2e_ips = n as f64 / t.elapsed().as_secs_f64();
-    Ok(vec![("vae", vae_ips), ("e2e", e2e_ips)])
-}
-
-/// Times iteration 0 and iteration 1 of a DAgger run per controller in a scratch folder.
+/// `bench dagger`.
 fn dagger(a: &DaggerBenchArgs) -> anyhow::Result<()> {
-    use rivernav::dagger::{ControllerKind, DaggerConfig, Mode, RunOptions, TrainingBudget};
     let pilot = PilotProfile::named(&a.pilot)?;
     let mut camera = Camera::new(CameraParams::default())?;
-    let encoder = rivernav::policy::assets_dir().join("vae.safetensors");
-    let mut rows = Vec::new();
-    for name in &a.controllers {
-        let controller = ControllerKind::parse(name)
-            .ok_or_else(|| anyhow::anyhow!("unknown controller '{name}': use ridge, e2e or vae"))?;
-        let dir = std::env::temp_dir().join(format!(
-            "rivernav-bench-dagger-{}-{name}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&dir);
-        let config = DaggerConfig {
-            controller,
-            pilot: pilot.clone(),
-            iterations: 1,
-            mode: Mode::Intervention,
-            maps: TRAINING_MAPS.map(String::from).to_vec(),
-            steps_per_flight: a.steps,
-            seed: 0,
-            camera_size: [320, 240],
-            budget: TrainingBudget::default(),
-            encoder_sha256: None,
-        };
-        let options = RunOptions {
-            out: &dir,
-            resume: false,
-            record: false,
-            encoder: &encoder,
-        };
-        let started = Instant::now();
-        let reports = rivernav::dagger::run(&config, &options, &mut camera, &mut |_| {})?;
-        let wall = started.elapsed().as_secs_f64();
-        let _ = std::fs::remove_dir_all(&dir);
-        for r in &reports {
-            let t = &r.timings;
-            rows.push(json!({
-                "controller": name, "iteration": r.iteration, "wall_s": t.total_s(),
-                "render_s": t.render_s, "features_s": t.features_s, "inference_s": t.inference_s,
-                "simulation_s": t.simulation_s, "training_s": t.training_s, "io_s": t.io_s,
-                "new_samples": r.new_samples, "intervention_rate": r.combined.intervention_rate,
-            }));
-        }
-        if !a.json {
-            eprintln!("{name}: {wall:.1} s for iterations 0 and 1");
-        }
-    }
+    let encoder = assets_dir().join(VAE_ENCODER_FILE);
+    let scratch = std::env::temp_dir().join(format!("rivernav-bench-{}", std::process::id()));
+    let rows = bench_dagger(
+        &a.controllers,
+        &pilot,
+        a.steps,
+        &mut camera,
+        &encoder,
+        &scratch,
+    )?;
+    let _ = std::fs::remove_dir_all(&scratch);
     if a.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
-    } else {
+        return Ok(());
+    }
+    println!(
+        "{:>6} {:>4} {:>8} {:>8} {:>9} {:>10} {:>11} {:>9} {:>6} {:>7}",
+        "ctrl",
+        "iter",
+        "wall s",
+        "render",
+        "features",
+        "inference",
+        "simulation",
+        "training",
+        "io",
+        "samples"
+    );
+    for r in &rows {
+        let t = &r.timings;
         println!(
-            "{:>6} {:>4} {:>8} {:>8} {:>9} {:>10} {:>11} {:>9} {:>6} {:>7}",
-            "ctrl",
-            "iter",
-            "wall s",
-            "render",
-            "features",
-            "inference",
-            "simulation",
-            "training",
-            "io",
-            "samples"
+            "{:>6} {:>4} {:>8.1} {:>8.1} {:>9.1} {:>10.1} {:>11.1} {:>9.1} {:>6.1} {:>7}",
+            r.controller,
+            r.iteration,
+            t.total_s(),
+            t.render_s,
+            t.features_s,
+            t.inference_s,
+            t.simulation_s,
+            t.training_s,
+            t.io_s,
+            r.new_samples,
         );
-        for r in &rows {
-            println!(
-                "{:>6} {:>4} {:>8.1} {:>8.1} {:>9.1} {:>10.1} {:>11.1} {:>9.1} {:>6.1} {:>7}",
-                r["controller"].as_str().unwrap_or(""),
-                r["iteration"],
-                r["wall_s"].as_f64().unwrap_or(0.0),
-                r["render_s"].as_f64().unwrap_or(0.0),
-                r["features_s"].as_f64().unwrap_or(0.0),
-                r["inference_s"].as_f64().unwrap_or(0.0),
-                r["simulation_s"].as_f64().unwrap_or(0.0),
-                r["training_s"].as_f64().unwrap_or(0.0),
-                r["io_s"].as_f64().unwrap_or(0.0),
-                r["new_samples"],
-            );
-        }
     }
     Ok(())
 }
 
-/// Steps episodes over the training maps until `steps` steps have run; returns steps/s.
-fn time_steps(worlds: &[World], steps: u64, expert: bool) -> f64 {
-    let mut done = 0u64;
-    let mut seed = 0;
-    let started = Instant::now();
-    while done < steps {
-        for world in worlds {
-            // The no-pilot case times flight and failure checks alone: no clearance record.
-            let config = EpisodeConfig {
-                seed,
-                on_failure: OnFailure::Respawn,
-                measure_clearance: expert,
-                ..Default::default()
-            };
-            let mut e = Episode::new(world, config);
-            e = if expert {
-                e.with_pilot(Pilot::new(PilotProfile::expert(), seed))
-            } else {
-                e.with_agent(Box::new(Straight { yaw_rate_dps: 0.0 }))
-            };
-            while e.step().is_some() {
-                done += 1;
-                if done >= steps {
-                    break;
-                }
-            }
-            seed += 1;
-        }
-    }
-    done as f64 / started.elapsed().as_secs_f64()
-}
-
+/// `bench sim`.
 fn sim(args: &SimArgs) -> anyhow::Result<()> {
-    let worlds: Vec<World> = TRAINING_MAPS
-        .iter()
-        .map(|m| resolve(m).map(|s| World::generate(&s)))
-        .collect::<Result<_, _>>()?;
-    let gen_start = Instant::now();
-    let _ = World::generate(&resolve("map5")?);
-    let gen_ms = gen_start.elapsed().as_secs_f64() * 1e3;
-    let flight = time_steps(&worlds, args.steps, false);
-    let expert = time_steps(&worlds, args.expert_steps, true);
+    let b = bench_sim(args.steps, args.expert_steps)?;
     if args.json {
         println!(
             "{}",
             json!({
                 "threads": 1,
                 "cases": {
-                    "flight_and_checks": {"steps_per_s": flight, "steps": args.steps},
-                    "expert_pilot": {"steps_per_s": expert, "steps": args.expert_steps},
+                    "flight_and_checks": {"steps_per_s": b.flight_steps_per_s, "steps": args.steps},
+                    "expert_pilot": {"steps_per_s": b.expert_steps_per_s, "steps": args.expert_steps},
                 },
-                "world_generation_ms": gen_ms,
+                "world_generation_ms": b.world_generation_ms,
             })
         );
     } else {
         println!("bench sim (one thread, map1–map6, 10 Hz control, 50 Hz integration)");
-        println!("  flight + failure checks  {flight:>12.0} steps/s");
-        println!("  with the expert planner  {expert:>12.0} steps/s");
-        println!("  world generation (map5)  {gen_ms:>12.1} ms");
+        println!(
+            "  flight + failure checks  {:>12.0} steps/s",
+            b.flight_steps_per_s
+        );
+        println!(
+            "  with the expert planner  {:>12.0} steps/s",
+            b.expert_steps_per_s
+        );
+        println!(
+            "  world generation (map5)  {:>12.1} ms",
+            b.world_generation_ms
+        );
     }
     Ok(())
 }
 
-/// Flies the camera down map5 (0.2 m per frame, as at 2 m/s and 10 Hz) and times the frames.
+/// `bench camera`.
 fn camera(args: &CameraArgs) -> anyhow::Result<()> {
-    let world = World::generate(&resolve("map5")?);
-    let mut cam = Camera::new(CameraParams::default())?;
-    let flight = FlightParams::default();
-    let states: Vec<_> = (0..args.frames.max(1))
-        .map(|i| spawn_state(&world, (i as f32 * 0.2) % world.river.length_m, &flight))
-        .collect();
-    cam.render(&world, &states[0])?; // builds the scene and its shadow map
-    let started = Instant::now();
-    for s in &states {
-        cam.render(&world, s)?;
-    }
-    let fps = states.len() as f64 / started.elapsed().as_secs_f64();
-    let started = Instant::now();
-    for batch in states.chunks(args.batch as usize) {
-        cam.render_batch(&world, batch)?;
-    }
-    let batch_fps = states.len() as f64 / started.elapsed().as_secs_f64();
-    let adapter = cam.gpu().adapter_name();
-    let (w, h) = (cam.params().width, cam.params().height);
-    // lavapipe's rasteriser threads (`main` sets them unless the caller did); others ignore it.
-    let lp_threads = std::env::var("LP_NUM_THREADS").ok();
+    let b = bench_camera(args.frames, args.batch)?;
     if args.json {
-        println!(
-            "{}",
-            json!({"fps": fps, "batch_fps": batch_fps, "batch_views": args.batch, "adapter": adapter, "lp_num_threads": lp_threads, "width": w, "height": h, "frames": states.len()})
-        );
+        println!("{}", serde_json::to_string(&b)?);
     } else {
-        let threads = lp_threads
+        let threads = b
+            .lp_num_threads
+            .as_ref()
             .map(|t| format!(", LP_NUM_THREADS={t}"))
             .unwrap_or_default();
-        println!("bench camera ({w}×{h}, map5, readback included) on {adapter}{threads}");
-        println!("  one view per submission  {fps:>9.0} frames/s");
-        let views = format!("{} views per submission", args.batch);
-        println!("  {views:<24} {batch_fps:>9.0} frames/s");
+        println!(
+            "bench camera ({}×{}, map5, readback included) on {}{threads}",
+            b.width, b.height, b.adapter
+        );
+        println!("  CPU: {}", b.cpu);
+        println!("  one view per submission  {:>9.0} frames/s", b.fps);
+        let views = format!("{} views per submission", b.batch_views);
+        println!("  {views:<24} {:>9.0} frames/s", b.batch_fps);
     }
     Ok(())
 }

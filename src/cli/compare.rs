@@ -1,15 +1,16 @@
-//! `rivernav compare`: several controllers from the same start into one recording, side by
-//! side; or flights merged from existing recordings into the same layout.
+//! `rivernav compare` and `rivernav demo`: several controllers from the same start into one
+//! recording, side by side; or flights merged from existing recordings into that layout.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::Args;
 use rivernav::inspect::Merge;
-use rivernav::policy::load_controller;
+use rivernav::policy::ControllerKind;
 use rivernav::record::{RrdFile, compare_blueprint, log_summary_table, summary_table};
+use rivernav::runner::Scenario;
 
-use super::fly::{FlightOpts, Flown, Setup, check_min_distance, print_summary, summary_json};
+use super::fly::{Flight, FlightOpts, check_min_distance, fly, print_summary, summary_json};
 
 /// Flags of `compare`.
 #[derive(Debug, Args)]
@@ -20,8 +21,8 @@ pub struct CompareArgs {
     #[command(flatten)]
     flight: FlightOpts,
     /// Comma-separated controllers to fly from the same start.
-    #[arg(long, default_value = "straight")]
-    controllers: String,
+    #[arg(long, value_delimiter = ',', default_value = "straight", value_parser = super::controller_kind)]
+    controllers: Vec<ControllerKind>,
     /// The comparison recording to write (.rrd).
     #[arg(long)]
     out: PathBuf,
@@ -32,23 +33,38 @@ pub struct CompareArgs {
 
 /// Flies each controller from the same start into one comparison recording at `out`.
 pub fn fly_comparison(
-    setup: &Setup,
-    names: &[&str],
+    scenario: &Scenario,
+    controllers: &[ControllerKind],
     out: &std::path::Path,
     quiet: bool,
-) -> anyhow::Result<Vec<Flown>> {
-    let ids: Vec<String> = names.iter().map(|n| setup.flight_id(Some(n))).collect();
+) -> anyhow::Result<Vec<Flight>> {
+    let ids: Vec<String> = controllers
+        .iter()
+        .map(|&c| scenario.flight_id(Some(c)))
+        .collect();
     let rrd = RrdFile::create(out, compare_blueprint(&ids))?;
-    setup.log_map(&rrd.stream)?;
-    let mut flown: Vec<Flown> = Vec::new();
-    for name in names {
-        flown.push(setup.fly(Some(name), None, Some(&rrd.stream), None, quiet)?);
+    scenario.log_map(&rrd.stream)?;
+    let mut flown: Vec<Flight> = Vec::new();
+    for &c in controllers {
+        flown.push(fly(
+            scenario,
+            Some(c),
+            None,
+            Some(&rrd.stream),
+            None,
+            quiet,
+        )?);
     }
     let rows: Vec<_> = flown
         .iter()
-        .map(|f| (f.id.clone(), f.summary.clone()))
+        .map(|f| (f.id.clone(), f.flown.summary.clone()))
         .collect();
-    let title = format!("{} on {} from the same start", names.join(", "), setup.map);
+    let names: Vec<&str> = controllers.iter().map(|c| c.name()).collect();
+    let title = format!(
+        "{} on {} from the same start",
+        names.join(", "),
+        scenario.map
+    );
     log_summary_table(&rrd.stream, &title, &rows)?;
     rrd.finish()?;
     Ok(flown)
@@ -59,26 +75,24 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     if !args.files.is_empty() {
         return merge(args);
     }
-    let names: Vec<&str> = args
-        .controllers
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .collect();
-    if names.is_empty() {
+    if args.controllers.is_empty() {
         bail!("--controllers is empty: name at least one controller");
     }
-    for n in &names {
-        load_controller(n, None)?;
+    // Refuse missing weights before flying any.
+    for c in &args.controllers {
+        c.load(None)?;
     }
-    let setup = args.flight.setup()?;
-    let flown = fly_comparison(&setup, &names, &args.out, args.json)?;
+    let scenario = args.flight.scenario()?;
+    let flown = fly_comparison(&scenario, &args.controllers, &args.out, args.json)?;
     if args.json {
-        let list: Vec<_> = flown.iter().map(|f| summary_json(f, &setup.map)).collect();
+        let list: Vec<_> = flown
+            .iter()
+            .map(|f| summary_json(f, &scenario.map))
+            .collect();
         println!("{}", serde_json::to_string(&list)?);
     } else {
         for f in &flown {
-            print_summary(f, &setup.map);
+            print_summary(f, &scenario.map);
         }
         println!(
             "comparison: {} (open with: rivernav view {})",
@@ -120,6 +134,61 @@ fn merge(args: &CompareArgs) -> anyhow::Result<()> {
         "comparison: {} (open with: rivernav view {})",
         args.out.display(),
         args.out.display()
+    );
+    Ok(())
+}
+
+/// Flags of `demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Where to write the recording.
+    #[arg(long, default_value = "recordings/demo.rrd")]
+    out: PathBuf,
+}
+
+/// `rivernav demo`: the controllers fly novel1 from one start under the expert's
+/// supervision into `recordings/demo.rrd`, which then opens in the embedded viewer.
+pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let scenario = FlightOpts {
+        pilot: Some("expert".into()),
+        seed: 7,
+        ..FlightOpts::on("novel1")
+    }
+    .scenario()?;
+    let flown = fly_comparison(&scenario, &ControllerKind::LEARNED, &args.out, false)?;
+    for f in &flown {
+        print_summary(f, &scenario.map);
+    }
+    let shown = args.out.display();
+    open_in_viewer(&args.out, &format!("demo recording: {shown}"))
+}
+
+/// Opens a recording in the embedded viewer, or says how to when there is no display.
+#[cfg(feature = "viewer")]
+fn open_in_viewer(path: &Path, what: &str) -> anyhow::Result<()> {
+    if !rivernav::inspect::has_display() {
+        println!(
+            "{what}
+no display here: open it with `rivernav view {}` on a machine with one",
+            path.display()
+        );
+        return Ok(());
+    }
+    println!("{what} (opening the viewer)");
+    rivernav::inspect::view(&[path.to_path_buf()], &Default::default())?;
+    Ok(())
+}
+
+/// Says how to open a recording (this build has no viewer).
+#[cfg(not(feature = "viewer"))]
+fn open_in_viewer(path: &Path, what: &str) -> anyhow::Result<()> {
+    println!(
+        "{what}
+this build has no viewer: open it with `rerun {}` (pip install rerun-sdk==0.36.3)",
+        path.display()
     );
     Ok(())
 }

@@ -8,15 +8,15 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::camera::{Camera, CameraParams};
 use rivernav::dagger::{
-    ControllerKind, DaggerConfig, IterationReport, Mode, Progress, RunOptions, TrainingBudget, run,
+    DaggerConfig, IterationReport, Mode, Progress, RunOptions, TrainingBudget, run,
 };
+use rivernav::nets::{BetaVae, Model};
 use rivernav::pilot::PilotProfile;
-use rivernav::policy::{BetaVae, Model, assets_dir};
+use rivernav::policy::{ControllerKind, Training, VAE_ENCODER_FILE, assets_dir};
 use rivernav::world::TRAINING_MAPS;
 
 fn parse_controller(s: &str) -> Result<ControllerKind, String> {
-    ControllerKind::parse(s)
-        .ok_or_else(|| format!("'{s}' is not trained by DAgger: use ridge, e2e or vae"))
+    ControllerKind::parse_learned(s).map_err(|e| e.to_string())
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
@@ -85,9 +85,9 @@ pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
     let encoder = a
         .encoder
         .clone()
-        .unwrap_or_else(|| assets_dir().join("vae.safetensors"));
-    let encoder_sha256 = match controller {
-        ControllerKind::Vae => Model::<BetaVae>::load(&encoder)?.sha256,
+        .unwrap_or_else(|| assets_dir().join(VAE_ENCODER_FILE));
+    let encoder_sha256 = match controller.info().training {
+        Training::HeadOnFrozenEncoder => Model::<BetaVae>::load(&encoder)?.sha256,
         _ => None,
     };
     let params = CameraParams {

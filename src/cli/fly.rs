@@ -1,21 +1,21 @@
-//! `rivernav fly` and `rivernav demo`: headless flights with a progress bar, a summary, and
-//! optionally a Rerun recording and a JSONL step log.
+//! `rivernav fly`: a headless flight with a progress bar and a summary, and optionally a
+//! Rerun recording and a JSONL step log.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rerun::RecordingStream;
-use rivernav::camera::{Camera, CameraParams};
-use rivernav::episode::{Episode, EpisodeConfig, FlightMeta, OnFailure, Start, Summary};
+use rivernav::episode::{EpisodeConfig, OnFailure, Start};
 use rivernav::failure::FailureRules;
+use rivernav::files::PendingFile;
 use rivernav::flight::FlightParams;
-use rivernav::pilot::{Pilot, PilotProfile};
-use rivernav::policy::load_controller;
-use rivernav::record::{FlightRecorder, PendingFile, RrdFile, Views, flight_blueprint, log_map};
+use rivernav::pilot::PilotProfile;
+use rivernav::policy::ControllerKind;
+use rivernav::record::{RrdFile, flight_blueprint};
+use rivernav::runner::{EachStep, Flown, HookError, Scenario, StepHook, StepView};
 use rivernav::world::{World, resolve};
 use serde_json::json;
 
@@ -58,8 +58,8 @@ pub struct FlyArgs {
     flight: FlightOpts,
     /// Controller flying the UAV: straight (holds 0 deg/s), ridge, e2e or vae (shipped
     /// weights unless --weights). With --pilot, the pilot watches it and takes over.
-    #[arg(long)]
-    controller: Option<String>,
+    #[arg(long, value_parser = super::controller_kind)]
+    controller: Option<ControllerKind>,
     /// Weights to fly instead of the shipped ones (for vae: the MLP head; its encoder
     /// `vae.safetensors` is taken from the same folder when there is one).
     #[arg(long, requires = "controller")]
@@ -73,28 +73,6 @@ pub struct FlyArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
-}
-
-/// Flags of `demo`.
-#[derive(Debug, Args)]
-pub struct DemoArgs {
-    /// Where to write the recording.
-    #[arg(long, default_value = "recordings/demo.rrd")]
-    out: PathBuf,
-}
-
-/// A validated world and configuration, ready to fly any number of flights.
-pub struct Setup {
-    /// The forward camera, created on first use.
-    pub camera: std::cell::RefCell<Option<Camera>>,
-    /// The map as given.
-    pub map: String,
-    /// The world.
-    pub world: World,
-    /// Episode configuration.
-    pub config: EpisodeConfig,
-    /// The pilot, if any.
-    pub pilot: Option<PilotProfile>,
 }
 
 impl FlightOpts {
@@ -115,7 +93,7 @@ impl FlightOpts {
     }
 
     /// Validates the flags.
-    pub fn setup(&self) -> anyhow::Result<Setup> {
+    pub fn scenario(&self) -> anyhow::Result<Scenario> {
         let spec = resolve(&self.map)?;
         let flight = FlightParams {
             height_m: self.height,
@@ -156,161 +134,73 @@ impl FlightOpts {
             },
             measure_clearance: true,
         };
-        Ok(Setup {
-            camera: Default::default(),
-            map: self.map.clone(),
-            world: World::generate(&spec),
+        Ok(Scenario::new(
+            &self.map,
+            World::generate(&spec),
             config,
             pilot,
-        })
+        ))
     }
 }
 
-/// One flight's outcome.
-pub struct Flown {
-    /// The flight's id in recordings (the controller's name, else the pilot's).
+/// One flight's outcome, under its id in recordings.
+pub struct Flight {
+    /// The flight's id (the controller's name, else the pilot's).
     pub id: String,
     /// What happened.
-    pub summary: Summary,
-    /// Wall time, s.
-    pub wall_s: f64,
-    /// Of it, computing the explanations (Grad-CAM, reconstruction) for the recording, s.
-    pub explain_s: f64,
+    pub flown: Flown,
 }
 
-impl Setup {
-    /// The camera (created on first use; a clear error names the missing driver).
-    pub fn camera(&self) -> anyhow::Result<std::cell::RefMut<'_, Camera>> {
-        let mut slot = self.camera.borrow_mut();
-        if slot.is_none() {
-            *slot = Some(Camera::new(CameraParams::default())?);
-        }
-        Ok(std::cell::RefMut::map(slot, |c| {
-            c.as_mut().expect("created above")
-        }))
-    }
-
-    /// Logs the map, with its rendered top-down view, into a recording.
-    pub fn log_map(&self, rec: &RecordingStream) -> anyhow::Result<()> {
-        let topdown = self.camera()?.topdown(&self.world, 2048)?;
-        log_map(rec, &self.world, Some(&topdown))?;
-        Ok(())
-    }
-    /// The flight id for a controller (or the pilot flying alone).
-    pub fn flight_id(&self, controller: Option<&str>) -> String {
-        controller
-            .map(str::to_string)
-            .or_else(|| self.pilot.as_ref().map(|p| p.name.clone()))
-            .unwrap_or_else(|| "expert".into())
-    }
-
-    /// Flies once: `controller` (watched by the pilot, if any) or the pilot alone (the
-    /// expert if none was named). Records into `rec` and `jsonl` when given.
-    pub fn fly(
-        &self,
-        controller_name: Option<&str>,
-        weights: Option<&Path>,
-        rec: Option<&RecordingStream>,
-        jsonl: Option<&mut dyn Write>,
-        quiet: bool,
-    ) -> anyhow::Result<Flown> {
-        let id = self.flight_id(controller_name);
-        let pilot = match (&self.pilot, controller_name) {
-            (None, None) => Some(PilotProfile::expert()),
-            (p, _) => p.clone(),
-        };
-        let loaded = controller_name
-            .map(|n| load_controller(n, weights))
-            .transpose()?;
-        let meta = FlightMeta {
-            rivernav_version: rivernav::VERSION.into(),
-            map: self.map.clone(),
-            map_spec: self.world.spec.clone(),
-            config: self.config.clone(),
-            controller: controller_name.map(str::to_string),
-            weights_sha256: loaded.as_ref().and_then(|l| l.weights_sha256.clone()),
-            pilot: pilot.clone(),
-        };
-        // The camera renders whenever a controller needs to see or a recording shows frames.
-        let needs_camera = rec.is_some() || controller_name.is_some_and(|n| n != "straight");
-        let mut camera = needs_camera.then(|| self.camera()).transpose()?;
-        let mut episode = Episode::new(&self.world, self.config.clone());
-        if let Some(cam) = camera.as_mut() {
-            episode = episode.with_sensor(&mut **cam);
-        }
-        if let Some(p) = pilot {
-            episode = episode.with_pilot(Pilot::new(p, self.config.seed));
-        }
-        if let Some(l) = loaded {
-            episode = episode.with_agent(l.controller);
-        }
-        let hfov = CameraParams::default().hfov_deg;
-        let mut recorder = rec
-            .map(|r| FlightRecorder::new(r, &id, &meta, hfov))
-            .transpose()?;
-        let mut jsonl = jsonl;
-
-        let bar = if quiet {
-            ProgressBar::hidden()
-        } else {
-            ProgressBar::new(self.world.river.length_m as u64)
-        };
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{msg} [{bar:40}] {pos}/{len} m along the river ({elapsed})",
-            )?
+/// Flies `controller` (or the pilot alone) once, with a progress bar unless `quiet`,
+/// recording into `stream` and logging each step to `jsonl` when given.
+pub fn fly(
+    scenario: &Scenario,
+    controller: Option<ControllerKind>,
+    weights: Option<&Path>,
+    stream: Option<&RecordingStream>,
+    jsonl: Option<&mut dyn Write>,
+    quiet: bool,
+) -> anyhow::Result<Flight> {
+    let id = scenario.flight_id(controller);
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(scenario.world.river.length_m as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} m along the river ({elapsed})")?
             .progress_chars("=> "),
-        );
-        bar.set_message(format!("{id} on {}", self.map));
-        let started = Instant::now();
-        let mut explain_s = 0.0;
-        while let Some(step) = episode.step() {
-            if let Some(r) = recorder.as_mut() {
-                let t = Instant::now();
-                let explanation = episode.explanation();
-                explain_s += t.elapsed().as_secs_f64();
-                r.record(&step, episode.frame(), explanation.as_ref())?;
-            }
-            if let Some(w) = jsonl.as_mut() {
-                serde_json::to_writer(&mut **w, &step)?;
-                w.write_all(b"\n")?;
-            }
-            bar.set_position(step.progress_m.max(0.0) as u64);
-        }
-        let wall_s = started.elapsed().as_secs_f64();
-        bar.finish_and_clear();
-        let summary = episode.summary().clone();
-        drop(episode);
-        if let Some(e) = camera.as_mut().and_then(|c| c.take_error()) {
-            return Err(e).context("the camera failed during the flight");
-        }
-        if let Some(r) = recorder {
-            r.finish(&summary)?;
-        }
-        Ok(Flown {
-            id,
-            summary,
-            wall_s,
-            explain_s,
+    );
+    bar.set_message(format!("{id} on {}", scenario.map));
+    let mut progress = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
+        bar.set_position(s.record.progress_m.max(0.0) as u64);
+        Ok(())
+    });
+    let mut log = jsonl.map(|w| {
+        EachStep(move |s: &StepView<'_>| -> Result<(), HookError> {
+            serde_json::to_writer(&mut *w, s.record)?;
+            w.write_all(b"\n")?;
+            Ok(())
         })
+    });
+    let mut hooks: Vec<&mut dyn StepHook> = vec![&mut progress];
+    if let Some(l) = log.as_mut() {
+        hooks.push(l);
     }
-}
-
-/// The views a flight's recording shows: the camera always; network views for networks.
-pub fn views(controller: Option<&str>) -> Views {
-    Views {
-        camera: true,
-        network: matches!(controller, Some("e2e" | "vae")),
-    }
+    let flown = scenario
+        .fly(controller, weights, stream, hooks)
+        .with_context(|| format!("flying {id} on {}", scenario.map))?;
+    bar.finish_and_clear();
+    Ok(Flight { id, flown })
 }
 
 /// Fails when a flight failed before `min` metres (the CI gate).
-pub fn check_min_distance(flights: &[Flown], min: Option<f32>) -> anyhow::Result<()> {
+pub fn check_min_distance(flights: &[Flight], min: Option<f32>) -> anyhow::Result<()> {
     let Some(min) = min else { return Ok(()) };
     for f in flights {
-        let d = f.summary.distance_before_first_failure_m;
+        let d = f.flown.summary.distance_before_first_failure_m;
         if d < min {
-            let why = match f.summary.failures.first() {
+            let why = match f.flown.summary.failures.first() {
                 Some(fail) => format!("failed ({}) after {d:.1} m", fail.cause.name()),
                 None => format!("stopped after {d:.1} m"),
             };
@@ -321,8 +211,8 @@ pub fn check_min_distance(flights: &[Flown], min: Option<f32>) -> anyhow::Result
 }
 
 /// The summary as the JSON object scripts read.
-pub fn summary_json(f: &Flown, map: &str) -> serde_json::Value {
-    let s = &f.summary;
+pub fn summary_json(f: &Flight, map: &str) -> serde_json::Value {
+    let s = &f.flown.summary;
     json!({
         "flight": f.id,
         "map": map,
@@ -337,14 +227,14 @@ pub fn summary_json(f: &Flown, map: &str) -> serde_json::Value {
         "distance_before_first_failure_m": s.distance_before_first_failure_m,
         "steps": s.steps,
         "sim_time_s": s.sim_time_s,
-        "wall_s": f.wall_s,
-        "steps_per_s": s.steps as f64 / f.wall_s.max(1e-9),
+        "wall_s": f.flown.wall_s,
+        "steps_per_s": s.steps as f64 / f.flown.wall_s.max(1e-9),
     })
 }
 
 /// Prints a human-readable summary.
-pub fn print_summary(f: &Flown, map: &str) {
-    let s = &f.summary;
+pub fn print_summary(f: &Flight, map: &str) {
+    let s = &f.flown.summary;
     let outcome = if s.finished {
         "reached the end"
     } else if s.failures.is_empty() {
@@ -378,8 +268,8 @@ pub fn print_summary(f: &Flown, map: &str) {
     );
     println!(
         "  wall time     {:.3} s ({:.0} steps/s)",
-        f.wall_s,
-        s.steps as f64 / f.wall_s.max(1e-9)
+        f.flown.wall_s,
+        s.steps as f64 / f.flown.wall_s.max(1e-9)
     );
 }
 
@@ -408,22 +298,25 @@ impl StepLog {
 
 /// `rivernav fly`.
 pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
-    let setup = args.flight.setup()?;
-    if let Some(name) = &args.controller {
-        load_controller(name, args.weights.as_deref())?;
-    }
-    let id = setup.flight_id(args.controller.as_deref());
+    let scenario = args.flight.scenario()?;
+    // Refuse bad weights before creating any output.
+    let views = match args.controller {
+        Some(kind) => kind.load(args.weights.as_deref())?.controller.views(),
+        None => Default::default(),
+    };
+    let id = scenario.flight_id(args.controller);
     let rrd = args
         .record
         .as_deref()
-        .map(|p| RrdFile::create(p, flight_blueprint(&id, views(args.controller.as_deref()))))
+        .map(|p| RrdFile::create(p, flight_blueprint(&id, views)))
         .transpose()?;
     let mut log = args.log.as_deref().map(StepLog::create).transpose()?;
     if let Some(f) = &rrd {
-        setup.log_map(&f.stream)?;
+        scenario.log_map(&f.stream)?;
     }
-    let flown = setup.fly(
-        args.controller.as_deref(),
+    let flown = fly(
+        &scenario,
+        args.controller,
         args.weights.as_deref(),
         rrd.as_ref().map(|f| &f.stream),
         log.as_mut().map(|l| &mut l.writer as &mut dyn Write),
@@ -436,9 +329,9 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
         l.finish()?;
     }
     if args.json {
-        println!("{}", summary_json(&flown, &setup.map));
+        println!("{}", summary_json(&flown, &scenario.map));
     } else {
-        print_summary(&flown, &setup.map);
+        print_summary(&flown, &scenario.map);
         if let Some(p) = &args.record {
             println!(
                 "  recording     {} (open with: rivernav view {})",
@@ -448,55 +341,4 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
         }
     }
     check_min_distance(std::slice::from_ref(&flown), args.flight.min_distance)
-}
-
-/// `rivernav demo`: the controllers fly novel1 from one start under the expert's
-/// supervision into `recordings/demo.rrd`, which then opens in the embedded viewer.
-pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
-    let setup = FlightOpts {
-        pilot: Some("expert".into()),
-        seed: 7,
-        ..FlightOpts::on("novel1")
-    }
-    .setup()?;
-    let names: Vec<&str> = DEMO_CONTROLLERS.to_vec();
-    let flown = super::compare::fly_comparison(&setup, &names, &args.out, false)?;
-    for f in &flown {
-        print_summary(f, &setup.map);
-    }
-    let shown = args.out.display();
-    open_in_viewer(&args.out, &format!("demo recording: {shown}"))
-}
-
-/// The controllers the demo compares.
-const DEMO_CONTROLLERS: [&str; 3] = ["ridge", "e2e", "vae"];
-
-/// Opens a recording in the embedded viewer, or says how to when there is no display.
-#[cfg(feature = "viewer")]
-fn open_in_viewer(path: &Path, what: &str) -> anyhow::Result<()> {
-    if !rivernav::inspect::has_display() {
-        println!(
-            "{what}
-no display here: open it with `rivernav view {}` on a machine with one",
-            path.display()
-        );
-        return Ok(());
-    }
-    println!("{what} (opening the viewer)");
-    rivernav::inspect::view(&[path.to_path_buf()], &Default::default())?;
-    Ok(())
-}
-
-/// Says how to open a recording (this build has no viewer).
-#[cfg(not(feature = "viewer"))]
-fn open_in_viewer(path: &Path, what: &str) -> anyhow::Result<()> {
-    println!(
-        "{what}
-this build has no viewer: open it with `rerun {}` (pip install rerun-sdk==0.36.3)",
-        path.display()
-    );
-    Ok(())
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::mcap::{FRAME_HEIGHT, FRAME_WIDTH, McapSource, ReplayOptions, export_flight, replay};
-use rivernav::policy::load_controller;
+use rivernav::policy::ControllerKind;
 
 /// Flags of `export-mcap`.
 #[derive(Debug, Args)]
@@ -27,8 +27,8 @@ pub struct ReplayMcapArgs {
     /// The MCAP file with camera images (Foxglove protobuf or ROS 2 CDR).
     file: PathBuf,
     /// Controller to run over the frames: straight, ridge, e2e or vae.
-    #[arg(long)]
-    controller: String,
+    #[arg(long, value_parser = super::controller_kind)]
+    controller: ControllerKind,
     /// The image topic (default: the file's only one).
     #[arg(long)]
     topic: Option<String>,
@@ -68,7 +68,7 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
     let source = McapSource::open(&args.file)?;
     // Refuse a bad topic before loading weights or creating the output.
     let topic = source.choose(args.topic.as_deref())?;
-    let loaded = load_controller(&args.controller, args.weights.as_deref())?;
+    let loaded = args.controller.load(args.weights.as_deref())?;
     let mut controller = loaded.controller;
     if let Some(why) = &source.truncated {
         eprintln!("warning: '{}': {why}", args.file.display());
@@ -81,11 +81,10 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames ({elapsed})")?
             .progress_chars("=> "),
     );
-    bar.set_message(format!("{} on {}", args.controller, topic.topic));
+    bar.set_message(format!("{} on {}", args.controller.name(), topic.topic));
     let options = ReplayOptions {
         topic: Some(&topic.topic),
         out: &args.out,
-        network_views: matches!(args.controller.as_str(), "e2e" | "vae"),
         weights_sha256: loaded.weights_sha256.as_deref(),
     };
     let result = replay(&source, controller.as_mut(), &options, &mut |done, _| {
@@ -123,7 +122,7 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
     }
     println!(
         "{} on {}: {} frames in {:.2} s ({:.1} frames/s) → {} (open with: rivernav view {})",
-        args.controller,
+        args.controller.name(),
         report.topic,
         report.frames,
         report.wall_s,

@@ -31,7 +31,7 @@ enum Command {
     Fly(fly::FlyArgs),
     /// The main job: ridge, e2e and vae fly novel1 under the expert's supervision into
     /// recordings/demo.rrd, which opens in the viewer.
-    Demo(fly::DemoArgs),
+    Demo(compare::DemoArgs),
     /// Fly several controllers from the same start into one side-by-side recording, or
     /// merge flights from existing recordings.
     Compare(compare::CompareArgs),
@@ -62,12 +62,17 @@ enum Command {
     Bench(bench::BenchCommand),
 }
 
+/// Parses a `--controller` name (clap's value parser; the error lists the names).
+fn controller_kind(name: &str) -> Result<rivernav::policy::ControllerKind, String> {
+    rivernav::policy::ControllerKind::parse(name).map_err(|e| e.to_string())
+}
+
 /// Runs the parsed command.
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Maps(a) => maps::run(&a),
         Command::Fly(a) => fly::run(&a),
-        Command::Demo(a) => fly::demo(&a),
+        Command::Demo(a) => compare::demo(&a),
         Command::Compare(a) => compare::run(&a),
         Command::Snapshot(a) => snapshot::run(&a),
         Command::View(a) => view::run(&a),

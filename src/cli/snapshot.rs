@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use rivernav::camera::{Camera, CameraParams, Frame};
+use rivernav::camera::{Camera, CameraParams};
 use rivernav::episode::spawn_state;
 use rivernav::flight::FlightParams;
+use rivernav::observation::Frame;
 use rivernav::world::{World, resolve};
 
 /// Flags of `snapshot`.

@@ -16,10 +16,10 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::timing::Timings;
-use crate::camera::Frame;
-use crate::eval::FlightMetrics;
+use crate::episode::FlightMetrics;
+use crate::files::write_atomically;
+use crate::observation::Frame;
 use crate::pilot::Control;
-use crate::record::write_atomically;
 
 const MAGIC: &[u8; 8] = b"RNDAGGR1";
 const FORMAT: u32 = 1;
@@ -105,6 +105,9 @@ pub enum DatasetError {
         /// Why.
         source: std::io::Error,
     },
+    /// The chunk could not be written.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
     /// The file is truncated or corrupt.
     #[error("{}: corrupt data set chunk at byte {offset}: {what}; delete it and rerun with --resume to fly that unit again", path.display())]
     Corrupt {
@@ -148,7 +151,7 @@ pub fn write_chunk(
     }
     let hash = Sha256::digest(&bytes);
     bytes.extend_from_slice(&hash);
-    write_atomically(path, &bytes).map_err(|e| io(std::io::Error::other(e.reason)))?;
+    write_atomically(path, &bytes)?;
     Ok(())
 }
 
@@ -319,7 +322,7 @@ mod tests {
         let path = chunk_path(dir.path(), 1, "map1");
         let samples: Vec<_> = (0..5).map(|i| sample(i, 12)).collect();
         write_chunk(&path, &header(&samples, 12), &samples).unwrap();
-        assert!(!crate::record::partial_path(&path).exists());
+        assert!(!crate::files::partial_path(&path).exists());
         let chunk = read_chunk(&path).unwrap();
         assert_eq!(chunk.samples, samples);
         assert_eq!(chunk.header, header(&samples, 12));

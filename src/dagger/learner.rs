@@ -11,61 +11,13 @@ use candle_core::Tensor;
 use serde::{Deserialize, Serialize};
 
 use super::dataset::DataSample;
-use crate::camera::Frame;
-use crate::policy::{
-    BetaVae, Controller, E2eController, MlpHead, MlpHeadConfig, Model, Progress, ResNet8,
-    ResNet8Config, RidgeController, RidgeFile, RidgeFitParams, RidgeMeta, RidgeModel, TrainConfig,
-    TrainingData, VaeController, encode_latents, train_e2e, train_head_on_latents,
+use crate::nets::{
+    BetaVae, MlpHead, MlpHeadConfig, Model, Progress, ResNet8, ResNet8Config, RidgeFile,
+    RidgeFitParams, RidgeMeta, RidgeModel, TrainConfig, TrainingData, encode_latents, train_e2e,
+    train_head_on_latents,
 };
-
-/// The controller types DAgger trains.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ControllerKind {
-    /// Ridge regression on hand-made features.
-    Ridge,
-    /// The end-to-end ResNet-8.
-    E2e,
-    /// The β-VAE's frozen encoder and an MLP head.
-    Vae,
-}
-
-impl ControllerKind {
-    /// Every type, in the paper's group order.
-    pub const ALL: [ControllerKind; 3] = [
-        ControllerKind::Ridge,
-        ControllerKind::E2e,
-        ControllerKind::Vae,
-    ];
-
-    /// The controller's name (as `rivernav fly --controller` takes it).
-    pub fn name(self) -> &'static str {
-        match self {
-            ControllerKind::Ridge => "ridge",
-            ControllerKind::E2e => "e2e",
-            ControllerKind::Vae => "vae",
-        }
-    }
-
-    /// Parses `ridge`, `e2e` or `vae`.
-    pub fn parse(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == name)
-    }
-
-    /// Whether samples keep hand-made features.
-    pub fn needs_features(self) -> bool {
-        self == ControllerKind::Ridge
-    }
-
-    /// The weights file an iteration writes in its folder.
-    pub fn weights_file(self) -> &'static str {
-        match self {
-            ControllerKind::Ridge => "ridge.safetensors",
-            ControllerKind::E2e => "e2e.safetensors",
-            ControllerKind::Vae => "vae_head.safetensors",
-        }
-    }
-}
+use crate::observation::Frame;
+use crate::policy::{ControllerError, ControllerKind, Loaded, Training, VAE_ENCODER_FILE};
 
 /// How much training each iteration does.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -111,16 +63,22 @@ pub struct TrainReport {
 pub enum LearnError {
     /// Weights could not be read or written.
     #[error(transparent)]
-    Weights(#[from] crate::policy::WeightsError),
+    Weights(#[from] crate::nets::WeightsError),
+    /// The trained controller could not be built.
+    #[error(transparent)]
+    Controller(Box<ControllerError>),
     /// Training failed.
     #[error(transparent)]
-    Train(#[from] crate::policy::TrainError),
+    Train(#[from] crate::nets::TrainError),
     /// The ridge fit failed.
     #[error(transparent)]
-    Ridge(#[from] crate::policy::RidgeError),
+    Ridge(#[from] crate::nets::RidgeError),
     /// candle failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+    /// A file could not be written.
+    #[error(transparent)]
+    File(#[from] crate::files::FileError),
     /// Copying the encoder failed.
     #[error("{}: {source}", path.display())]
     Io {
@@ -141,11 +99,19 @@ pub struct Learner {
 }
 
 impl Learner {
-    /// A learner for `kind`; the VAE's frozen encoder is read from `encoder`.
+    /// A learner for `kind` (one that learns); the VAE's frozen encoder is read from
+    /// `encoder`.
     pub fn new(kind: ControllerKind, encoder: &Path) -> Result<Self, LearnError> {
-        let model = match kind {
-            ControllerKind::Vae => Some(Model::<BetaVae>::load(encoder)?),
-            _ => None,
+        let model = match kind.info().training {
+            Training::None => {
+                return Err(LearnError::Controller(Box::new(
+                    ControllerError::NotLearned {
+                        name: kind.name().to_string(),
+                    },
+                )));
+            }
+            Training::HeadOnFrozenEncoder => Some(Model::<BetaVae>::load(encoder)?),
+            Training::RidgeOnFeatures | Training::EndToEnd => None,
         };
         Ok(Self {
             kind,
@@ -155,47 +121,46 @@ impl Learner {
         })
     }
 
-    /// The type trained.
+    /// The kind trained.
     pub fn kind(&self) -> ControllerKind {
         self.kind
     }
 
-    /// The controller of the weights in `dir` (as `train` wrote them).
-    pub fn controller(&self, dir: &Path) -> Result<Box<dyn Controller>, LearnError> {
-        let path = dir.join(self.kind.weights_file());
-        Ok(match self.kind {
-            ControllerKind::Ridge => Box::new(RidgeController::new(RidgeFile::load(&path)?.model)),
-            ControllerKind::E2e => Box::new(E2eController::load(&path)?),
-            ControllerKind::Vae => {
-                Box::new(VaeController::load(dir.join("vae.safetensors"), &path)?)
-            }
-        })
+    /// The weights file of this kind in folder `dir`.
+    pub fn weights_in(&self, dir: &Path) -> PathBuf {
+        dir.join(self.kind.weights_file().unwrap_or_default())
+    }
+
+    /// The controller of the weights a training wrote into `dir`.
+    pub fn controller(&self, dir: &Path) -> Result<Loaded, LearnError> {
+        self.kind
+            .load_from_dir(dir)
+            .map_err(|e| LearnError::Controller(Box::new(e)))
     }
 
     /// Trains on all of `units` (the aggregate so far: each unit's samples, in data set
-    /// order) and writes the weights into `dir`, starting from those in `previous` (none:
-    /// from scratch).
+    /// order), described as `description`, and writes the weights file `out`, starting
+    /// from the weights file `previous` (none: from scratch).
+    #[allow(clippy::too_many_arguments)]
     pub fn train(
         &mut self,
         units: &[Vec<DataSample>],
         previous: Option<&Path>,
-        dir: &Path,
+        out: &Path,
         budget: &TrainingBudget,
         seed: u64,
+        description: String,
         progress: &mut dyn FnMut(&Progress),
     ) -> Result<TrainReport, LearnError> {
         let start = Instant::now();
-        std::fs::create_dir_all(dir).map_err(|source| LearnError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
+        if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| LearnError::Io {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        }
         let samples: Vec<&DataSample> = units.iter().flatten().collect();
         let labels: Vec<f32> = samples.iter().map(|s| s.meta.label_dps).collect();
-        let out = dir.join(self.kind.weights_file());
-        let description = format!(
-            "intervention-based DAgger aggregate: {} samples labelled by the pilot",
-            samples.len()
-        );
         let mut maps: Vec<String> = samples.iter().map(|s| s.meta.map.clone()).collect();
         maps.sort();
         maps.dedup();
@@ -212,8 +177,9 @@ impl Learner {
             seed,
             ..TrainConfig::default()
         };
-        let loss = match self.kind {
-            ControllerKind::Ridge => {
+        let loss = match self.kind.info().training {
+            Training::None => None,
+            Training::RidgeOnFeatures => {
                 let features: Vec<f32> = samples
                     .iter()
                     .flat_map(|s| s.features.iter().copied())
@@ -233,16 +199,13 @@ impl Learner {
                     model: fit.model,
                     sha256: None,
                 };
-                file.save(&out)?;
+                file.save(out)?;
                 Some(mse)
             }
-            ControllerKind::E2e => {
+            Training::EndToEnd => {
                 let images: Vec<Frame> = samples.iter().map(|s| s.image.clone()).collect();
                 let (mut model, epochs) = match previous {
-                    Some(p) => (
-                        Model::<ResNet8>::load(p.join(self.kind.weights_file()))?,
-                        budget.e2e_finetune_epochs,
-                    ),
+                    Some(p) => (Model::<ResNet8>::load(p)?, budget.e2e_finetune_epochs),
                     None => (
                         Model::<ResNet8>::new(&ResNet8Config::dronet(), seed)?,
                         budget.e2e_first_epochs,
@@ -250,10 +213,10 @@ impl Learner {
                 };
                 model.meta.training = training;
                 let losses = train_e2e(&mut model, &images, &labels, &cfg(epochs), progress)?;
-                model.save(&out)?;
+                model.save(out)?;
                 losses.last().map(|l| l.train)
             }
-            ControllerKind::Vae => {
+            Training::HeadOnFrozenEncoder => {
                 let encoder = self.encoder.as_ref().expect("loaded for the VAE");
                 // Encoded per unit, so a resumed run batches exactly as an uninterrupted one.
                 for unit in &units[self.latents.len()..] {
@@ -262,10 +225,7 @@ impl Learner {
                 }
                 let latents = Tensor::cat(&self.latents, 0)?;
                 let (mut head, epochs) = match previous {
-                    Some(p) => (
-                        Model::<MlpHead>::load(p.join(self.kind.weights_file()))?,
-                        budget.head_finetune_epochs,
-                    ),
+                    Some(p) => (Model::<MlpHead>::load(p)?, budget.head_finetune_epochs),
                     None => (
                         Model::<MlpHead>::new(&MlpHeadConfig::paper(), seed)?,
                         budget.head_first_epochs,
@@ -281,8 +241,8 @@ impl Learner {
                     progress,
                 )?;
                 // The encoder first: the head's file marks the iteration as trained.
-                self.place_encoder(dir)?;
-                head.save(&out)?;
+                self.place_encoder(out)?;
+                head.save(out)?;
                 losses.last().map(|l| l.train)
             }
         };
@@ -296,7 +256,7 @@ impl Learner {
     /// Keeps the previous iteration's policy when an iteration brought no new samples:
     /// copies `previous` into `dir`, the weights file last (it marks the iteration done).
     pub fn keep(&self, previous: &Path, dir: &Path) -> Result<(), LearnError> {
-        let weights = self.kind.weights_file();
+        let weights = self.kind.weights_file().unwrap_or_default();
         let io = |path: &Path| {
             let path = path.to_path_buf();
             move |source| LearnError::Io { path, source }
@@ -311,23 +271,22 @@ impl Learner {
         for name in names {
             let to = dir.join(&name);
             let bytes = std::fs::read(previous.join(&name)).map_err(io(&previous.join(&name)))?;
-            crate::record::write_atomically(&to, &bytes).map_err(|e| LearnError::Io {
-                path: e.path,
-                source: std::io::Error::other(e.reason),
-            })?;
+            crate::files::write_atomically(&to, &bytes)?;
         }
         Ok(())
     }
 
-    /// Puts the frozen encoder beside the head, so that `rivernav fly --controller vae
-    /// --weights DIR/vae_head.safetensors` finds it (a hard link where the file system
-    /// allows, else a copy).
-    fn place_encoder(&self, dir: &Path) -> Result<(), LearnError> {
-        for (from, name) in [
-            (self.encoder_path.clone(), "vae.safetensors"),
-            (crate::policy::sidecar_path(&self.encoder_path), "vae.json"),
+    /// Puts the frozen encoder beside the head `head`, so that `rivernav fly --controller
+    /// vae --weights HEAD` finds it (a hard link where the file system allows, else a copy).
+    fn place_encoder(&self, head: &Path) -> Result<(), LearnError> {
+        let beside = head.with_file_name(VAE_ENCODER_FILE);
+        for (from, to) in [
+            (self.encoder_path.clone(), beside.clone()),
+            (
+                crate::nets::sidecar_path(&self.encoder_path),
+                crate::nets::sidecar_path(&beside),
+            ),
         ] {
-            let to = dir.join(name);
             let io = |source| LearnError::Io {
                 path: to.clone(),
                 source,
@@ -335,7 +294,7 @@ impl Learner {
             if to.exists() {
                 continue;
             }
-            let partial = crate::record::partial_path(&to);
+            let partial = crate::files::partial_path(&to);
             let _ = std::fs::remove_file(&partial);
             if std::fs::hard_link(&from, &partial).is_err() {
                 std::fs::copy(&from, &partial).map_err(io)?;

@@ -1,18 +1,28 @@
-//! Intervention-based DAgger (the paper's section 3.3): the loop, its append-only data set
-//! and what each controller type retrains.
+//! Learning from a pilot (the paper's section 3.3): expert demonstrations for behavioural
+//! cloning (`demos`) and frames for the β-VAE (`views`), steps kept as samples
+//! (`samples`), the append-only data set (`dataset`), what each controller kind retrains
+//! (`learner`), `rivernav train` (`cloning`), and the intervention-based DAgger loop (`run`).
 
+mod cloning;
 mod dataset;
+mod demos;
 mod learner;
 mod run;
+mod samples;
 mod timing;
+mod views;
 
+pub use cloning::{CloneOptions, TrainTarget, clone_expert, train_vae_on_views};
 pub use dataset::{
     CHUNK_EXT, Chunk, ChunkHeader, DataSample, DatasetError, SampleMeta, chunk_path, read_all,
     read_chunk, write_chunk,
 };
-pub use learner::{ControllerKind, LearnError, Learner, TrainReport, TrainingBudget};
+pub use demos::{DemoParams, collect_demos};
+pub use learner::{LearnError, Learner, TrainReport, TrainingBudget};
 pub use run::{
     DaggerConfig, DaggerError, IterationReport, Mode, Progress, RunOptions, dataset_dir, run,
     weights_dir,
 };
+pub use samples::{Keep, SampleKeeper};
 pub use timing::{TimedCamera, Timings};
+pub use views::collect_views;

@@ -15,16 +15,17 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::dataset::{self, ChunkHeader, DataSample, DatasetError, SampleMeta, chunk_path};
-use super::learner::{ControllerKind, LearnError, Learner, TrainReport, TrainingBudget};
+use super::dataset::{self, ChunkHeader, DataSample, DatasetError, chunk_path};
+use super::learner::{LearnError, Learner, TrainReport, TrainingBudget};
+use super::samples::{Keep, SampleKeeper};
 use super::timing::{TimedCamera, Timings};
-use crate::camera::{Camera, CameraError, network_input};
-use crate::episode::{Episode, EpisodeConfig, FlightMeta, OnFailure, Start};
-use crate::eval::{FlightMetrics, MetricsBuilder, combine};
-use crate::pilot::{Control, Pilot, PilotProfile};
-use crate::policy::Controller;
-use crate::policy::features::FeatureExtractor;
-use crate::record::{FlightFile, FlightFileSpec, Views, partial_path, write_atomically};
+use crate::camera::{Camera, CameraError};
+use crate::episode::{EpisodeConfig, FlightMetrics, OnFailure, Start, combine, random_start_m};
+use crate::files::{FileError, partial_path, write_atomically};
+use crate::pilot::{Pilot, PilotProfile};
+use crate::policy::{ControllerKind, Loaded};
+use crate::runner::{EachStep, FlightRun, HookError, RecordInto, StepView};
+use crate::seed::unit_seed;
 use crate::world::{World, resolve};
 
 /// How the pilot's labels are gathered.
@@ -101,7 +102,7 @@ pub enum Progress<'a> {
         resumed: bool,
     },
     /// A minibatch was trained.
-    Batch(&'a crate::policy::Progress),
+    Batch(&'a crate::nets::Progress),
     /// An iteration finished.
     Iteration(&'a IterationReport),
 }
@@ -139,14 +140,9 @@ pub enum DaggerError {
         /// What is wrong.
         reason: String,
     },
-    /// A file could not be read or written.
-    #[error("{}: {reason}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        reason: String,
-    },
+    /// A file could not be written.
+    #[error(transparent)]
+    File(#[from] FileError),
     /// The data set is unusable.
     #[error(transparent)]
     Dataset(#[from] DatasetError),
@@ -159,6 +155,9 @@ pub enum DaggerError {
     /// A recording failed.
     #[error(transparent)]
     Record(#[from] crate::record::RecordError),
+    /// A flight stopped.
+    #[error(transparent)]
+    Run(#[from] crate::runner::RunError),
     /// A map could not be resolved.
     #[error(transparent)]
     Map(#[from] crate::world::SpecError),
@@ -181,133 +180,129 @@ pub fn run(
     camera: &mut Camera,
     progress: &mut (dyn FnMut(Progress<'_>) + Send),
 ) -> Result<Vec<IterationReport>, DaggerError> {
-    crate::threads::on_one_rayon_thread(|| run_here(config, options, camera, progress))
-}
-
-fn run_here(
-    config: &DaggerConfig,
-    options: &RunOptions<'_>,
-    camera: &mut Camera,
-    progress: &mut (dyn FnMut(Progress<'_>) + Send),
-) -> Result<Vec<IterationReport>, DaggerError> {
-    if config.maps.is_empty() {
-        return Err(DaggerError::Config(
-            "no maps to fly: name at least one".into(),
-        ));
-    }
-    if config.steps_per_flight == 0 {
-        return Err(DaggerError::Config(
-            "steps per flight must be at least 1".into(),
-        ));
-    }
-    prepare_folder(config, options)?;
-    let worlds = config
-        .maps
-        .iter()
-        .map(|m| Ok(World::generate(&resolve(m)?)))
-        .collect::<Result<Vec<_>, DaggerError>>()?;
-    let mut learner = Learner::new(config.controller, options.encoder)?;
-    let data = dataset_dir(options.out);
-    let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
-    let mut reports = Vec::new();
-    for k in 0..=config.iterations {
-        let mut timings = Timings::default();
-        let mut maps = Vec::new();
-        let mut new_samples = 0;
-        for (map, world) in config.maps.iter().zip(&worlds) {
-            let path = chunk_path(&data, k, map);
-            let t = Instant::now();
-            let chunk = if path.exists() {
-                progress(Progress::Flight {
+    crate::threads::on_one_rayon_thread(|| {
+        if config.maps.is_empty() {
+            return Err(DaggerError::Config(
+                "no maps to fly: name at least one".into(),
+            ));
+        }
+        if config.steps_per_flight == 0 {
+            return Err(DaggerError::Config(
+                "steps per flight must be at least 1".into(),
+            ));
+        }
+        prepare_folder(config, options)?;
+        let worlds = config
+            .maps
+            .iter()
+            .map(|m| Ok(World::generate(&resolve(m)?)))
+            .collect::<Result<Vec<_>, DaggerError>>()?;
+        let mut learner = Learner::new(config.controller, options.encoder)?;
+        let data = dataset_dir(options.out);
+        let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
+        let mut reports = Vec::new();
+        for k in 0..=config.iterations {
+            let mut timings = Timings::default();
+            let mut maps = Vec::new();
+            let mut new_samples = 0;
+            for (map, world) in config.maps.iter().zip(&worlds) {
+                let path = chunk_path(&data, k, map);
+                let t = Instant::now();
+                let chunk = if path.exists() {
+                    progress(Progress::Flight {
+                        iteration: k,
+                        map,
+                        steps: config.steps_per_flight,
+                        resumed: true,
+                    });
+                    let chunk = dataset::read_chunk(&path)?;
+                    timings.io_s += t.elapsed().as_secs_f64();
+                    (chunk.header, chunk.samples)
+                } else {
+                    let _ = std::fs::remove_file(partial_path(&path));
+                    progress(Progress::Flight {
+                        iteration: k,
+                        map,
+                        steps: config.steps_per_flight,
+                        resumed: false,
+                    });
+                    let agent = match k {
+                        0 => None,
+                        _ => Some(learner.controller(&weights_dir(options.out, k - 1))?),
+                    };
+                    let flown = fly_unit(config, options, camera, world, map, k, agent, progress)?;
+                    let t = Instant::now();
+                    dataset::write_chunk(&path, &flown.0, &flown.1)?;
+                    let mut header = flown.0;
+                    header.timings.io_s += t.elapsed().as_secs_f64();
+                    timings.add(&header.timings);
+                    (header, flown.1)
+                };
+                new_samples += chunk.1.len();
+                maps.push((map.clone(), combine(&chunk.0.flights)));
+                aggregate.push(chunk.1);
+            }
+            let total: usize = aggregate.iter().map(Vec::len).sum();
+            let dir = weights_dir(options.out, k);
+            let report_path = dir.join("train.json");
+            let training = if learner.weights_in(&dir).exists() {
+                progress(Progress::Training {
                     iteration: k,
-                    map,
-                    steps: config.steps_per_flight,
+                    samples: total,
                     resumed: true,
                 });
-                let chunk = dataset::read_chunk(&path)?;
-                timings.io_s += t.elapsed().as_secs_f64();
-                (chunk.header, chunk.samples)
+                std::fs::read(&report_path)
+                    .ok()
+                    .and_then(|b| serde_json::from_slice(&b).ok())
             } else {
-                let _ = std::fs::remove_file(partial_path(&path));
-                progress(Progress::Flight {
+                progress(Progress::Training {
                     iteration: k,
-                    map,
-                    steps: config.steps_per_flight,
+                    samples: total,
                     resumed: false,
                 });
-                let agent = match k {
-                    0 => None,
-                    _ => Some(learner.controller(&weights_dir(options.out, k - 1))?),
-                };
-                let flown = fly_unit(config, options, camera, world, map, k, agent, progress)?;
-                let t = Instant::now();
-                dataset::write_chunk(&path, &flown.0, &flown.1)?;
-                let mut header = flown.0;
-                header.timings.io_s += t.elapsed().as_secs_f64();
-                timings.add(&header.timings);
-                (header, flown.1)
+                let previous = (k > 0).then(|| weights_dir(options.out, k - 1));
+                if let (Some(prev), 0) = (&previous, new_samples) {
+                    // Nothing new to learn from: retraining would only drift the policy.
+                    learner.keep(prev, &dir)?;
+                    Some(TrainReport {
+                        samples: total,
+                        loss: None,
+                        seconds: 0.0,
+                    })
+                } else {
+                    let report = learner.train(
+                        &aggregate,
+                        previous.as_deref().map(|p| learner.weights_in(p)).as_deref(),
+                        &learner.weights_in(&dir),
+                        &config.budget,
+                        config.seed ^ u64::from(k).wrapping_mul(0x9e37_79b9),
+                        format!(
+                            "intervention-based DAgger aggregate: {total} samples labelled by the pilot"
+                        ),
+                        &mut |p| progress(Progress::Batch(p)),
+                    )?;
+                    timings.training_s += report.seconds;
+                    Some(report)
+                }
             };
-            new_samples += chunk.1.len();
-            maps.push((map.clone(), combine(&chunk.0.flights)));
-            aggregate.push(chunk.1);
-        }
-        let total: usize = aggregate.iter().map(Vec::len).sum();
-        let dir = weights_dir(options.out, k);
-        let report_path = dir.join("train.json");
-        let training = if dir.join(config.controller.weights_file()).exists() {
-            progress(Progress::Training {
-                iteration: k,
-                samples: total,
-                resumed: true,
-            });
-            std::fs::read(&report_path)
-                .ok()
-                .and_then(|b| serde_json::from_slice(&b).ok())
-        } else {
-            progress(Progress::Training {
-                iteration: k,
-                samples: total,
-                resumed: false,
-            });
-            let previous = (k > 0).then(|| weights_dir(options.out, k - 1));
-            if let (Some(prev), 0) = (&previous, new_samples) {
-                // Nothing new to learn from: retraining would only drift the policy.
-                learner.keep(prev, &dir)?;
-                Some(TrainReport {
-                    samples: total,
-                    loss: None,
-                    seconds: 0.0,
-                })
-            } else {
-                let report = learner.train(
-                    &aggregate,
-                    previous.as_deref(),
-                    &dir,
-                    &config.budget,
-                    config.seed ^ u64::from(k).wrapping_mul(0x9e37_79b9),
-                    &mut |p| progress(Progress::Batch(p)),
-                )?;
-                timings.training_s += report.seconds;
-                Some(report)
+            if let Some(r) = &training {
+                write_json(&report_path, r)?;
             }
-        };
-        if let Some(r) = &training {
-            write_json(&report_path, r)?;
+            let report = IterationReport {
+                iteration: k,
+                combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
+                maps,
+                new_samples,
+                total_samples: total,
+                training,
+                timings,
+            };
+            progress(Progress::Iteration(&report));
+            reports.push(report);
+            write_metrics(options.out, &reports)?;
         }
-        let report = IterationReport {
-            iteration: k,
-            combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
-            maps,
-            new_samples,
-            total_samples: total,
-            training,
-            timings,
-        };
-        progress(Progress::Iteration(&report));
-        reports.push(report);
-        write_metrics(options.out, &reports)?;
-    }
-    Ok(reports)
+        Ok(reports)
+    })
 }
 
 /// Checks the output folder: a new run needs it free of runs, a resumed one needs the same
@@ -372,7 +367,7 @@ fn fly_unit(
     world: &World,
     map: &str,
     k: u32,
-    agent: Option<Box<dyn Controller>>,
+    agent: Option<Loaded>,
     progress: &mut dyn FnMut(Progress<'_>),
 ) -> Result<(ChunkHeader, Vec<DataSample>), DaggerError> {
     // Every iteration flies the same stretch of each map (as the paper's pilots flew each
@@ -380,8 +375,10 @@ fn fly_unit(
     // iteration.
     let seed = unit_seed(config.seed, k, map);
     let start_seed = unit_seed(config.seed, u32::MAX, map);
-    let length = world.river.length_m;
-    let start_m = 5.0 + (start_seed % 10_000) as f32 / 10_000.0 * (0.7 * length - 5.0).max(0.0);
+    let start_m = random_start_m(
+        world.river.length_m,
+        (start_seed % 10_000) as f32 / 10_000.0,
+    );
     let mut episode_config = EpisodeConfig {
         start: Start::At(start_m),
         seed,
@@ -391,128 +388,67 @@ fn fly_unit(
     };
     let dt = episode_config.flight.control_dt_s;
     episode_config.max_time_s = Some(config.steps_per_flight as f32 * dt - dt / 2.0);
-    let id = format!("{}-iter{k}", config.controller.name());
-    let meta = FlightMeta {
-        rivernav_version: crate::VERSION.into(),
-        map: map.to_string(),
-        map_spec: world.spec.clone(),
-        config: episode_config.clone(),
-        controller: agent.as_ref().map(|_| config.controller.name().to_string()),
-        weights_sha256: None,
-        pilot: Some(config.pilot.clone()),
-    };
-    let mut recorder = match options.record {
-        true => {
-            let topdown = camera.topdown(world, 2048)?;
-            let spec = FlightFileSpec {
-                id: &id,
-                views: Views {
-                    camera: true,
-                    network: config.controller != ControllerKind::Ridge,
-                },
-                world,
-                topdown: Some(&topdown),
-                meta: &meta,
-                hfov_deg: camera.params().hfov_deg,
-            };
-            Some(FlightFile::create(
-                &options
-                    .out
-                    .join("recordings")
-                    .join(format!("iter-{k}-{map}.rrd")),
-                &spec,
-            )?)
-        }
+    let recording = match options.record {
+        true => Some(RecordInto::file(
+            options
+                .out
+                .join("recordings")
+                .join(format!("iter-{k}-{map}.rrd")),
+            &format!("{}-iter{k}", config.controller.name()),
+            camera,
+            world,
+        )?),
         false => None,
     };
-
     let pilot = Pilot::new(config.pilot.clone(), seed);
     let has_agent = agent.is_some();
+    let keep = match (has_agent, config.mode) {
+        (false, _) | (true, Mode::Classic) => Keep::Labelled,
+        (true, Mode::Intervention) => Keep::PilotFlown,
+    };
+    let mut keeper = SampleKeeper::new(
+        &config.pilot.name,
+        map,
+        k,
+        keep,
+        config.controller.needs_features(),
+        has_agent,
+    );
+    let mut inference_s = 0.0;
+    let mut steps = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
+        let ms = s.agent.and_then(|a| a.processing_ms()).unwrap_or(0.0);
+        inference_s += f64::from(ms) / 1e3;
+        progress(Progress::Step);
+        Ok(())
+    });
     let mut sensor = TimedCamera {
         camera,
         seconds: 0.0,
     };
-    let mut episode = Episode::new(world, episode_config).with_sensor(&mut sensor);
-    episode = match (agent, config.mode) {
-        (None, _) => episode.with_pilot(pilot),
-        (Some(a), Mode::Intervention) => episode.with_agent(a).with_pilot(pilot),
-        (Some(a), Mode::Classic) => episode.with_agent(a).with_labelling_pilot(pilot),
+    let mut run = FlightRun::new(world, map, episode_config).sensor(&mut sensor);
+    run = match (agent, config.mode) {
+        (None, _) => run.pilot(pilot),
+        (Some(a), Mode::Intervention) => run.loaded(a).pilot(pilot),
+        (Some(a), Mode::Classic) => run.loaded(a).labelling_pilot(pilot),
     };
-    let mut extractor =
-        (config.controller.needs_features() && !has_agent).then(FeatureExtractor::default);
-    let mut metrics = MetricsBuilder::new(dt);
-    let mut samples = Vec::new();
-    let mut timings = Timings::default();
-    let started = Instant::now();
-    while let Some(r) = episode.step() {
-        // The full explanation (Grad-CAM, reconstruction) only when it is recorded.
-        let explanation = recorder.is_some().then(|| episode.explanation()).flatten();
-        let processing_ms = episode.agent().and_then(|a| a.processing_ms());
-        timings.inference_s += f64::from(processing_ms.unwrap_or(0.0)) / 1e3;
-        metrics.push(&r, processing_ms);
-        let frame = episode.frame().expect("the episode has a camera");
-        let t = Instant::now();
-        let features = match extractor.as_mut() {
-            Some(x) => x.extract(frame).to_vec(),
-            None if config.controller.needs_features() => episode
-                .agent()
-                .and_then(|a| a.features())
-                .map(<[f32]>::to_vec)
-                .unwrap_or_default(),
-            None => Vec::new(),
-        };
-        // After a respawn the next frame's flow starts afresh, as the agent's does.
-        if r.events.contains(&crate::episode::Event::Respawn)
-            && let Some(x) = extractor.as_mut()
-        {
-            x.reset();
-        }
-        timings.features_s += t.elapsed().as_secs_f64();
-        let keep = match (has_agent, config.mode) {
-            (false, _) | (true, Mode::Classic) => true,
-            (true, Mode::Intervention) => r.control == Control::Pilot,
-        };
-        if keep && let Some(label) = r.pilot_dps {
-            samples.push(DataSample {
-                meta: SampleMeta {
-                    pilot: config.pilot.name.clone(),
-                    map: map.to_string(),
-                    iteration: k,
-                    step: r.step,
-                    t_s: r.t_s,
-                    position: r.position,
-                    heading_deg: r.heading_deg,
-                    flown_by: r.control,
-                    label_dps: label,
-                    agent_dps: r.agent_dps,
-                },
-                image: network_input(frame),
-                features,
-            });
-        }
-        if let Some(rec) = recorder.as_mut() {
-            let t = Instant::now();
-            rec.recorder()
-                .record(&r, Some(frame), explanation.as_ref())?;
-            timings.io_s += t.elapsed().as_secs_f64();
-        }
-        progress(Progress::Step);
+    if let Some(r) = recording {
+        run = run.record(r);
     }
-    let summary = episode.summary().clone();
-    drop(episode);
-    if let Some(e) = sensor.camera.take_error() {
-        return Err(e.into());
-    }
-    timings.render_s = sensor.seconds;
-    let wall = started.elapsed().as_secs_f64();
-    timings.simulation_s =
-        (wall - timings.render_s - timings.features_s - timings.inference_s - timings.io_s)
-            .max(0.0);
-    let t = Instant::now();
-    if let Some(rec) = recorder {
-        rec.finish(&summary)?;
-    }
-    timings.io_s += t.elapsed().as_secs_f64();
+    let flown = run.hook(&mut keeper).hook(&mut steps).run()?;
+    let timings = Timings {
+        render_s: sensor.seconds,
+        features_s: keeper.features_s,
+        inference_s,
+        simulation_s: (flown.wall_s
+            - sensor.seconds
+            - keeper.features_s
+            - inference_s
+            - flown.record_s)
+            .max(0.0),
+        training_s: 0.0,
+        io_s: flown.record_s + flown.finish_s,
+    };
+    let samples = keeper.samples;
     let feature_len = samples.first().map_or(0, |s| s.features.len());
     if samples.iter().any(|s| s.features.len() != feature_len) {
         return Err(DaggerError::Config(format!(
@@ -525,24 +461,12 @@ fn fly_unit(
         map: map.to_string(),
         pilot: config.pilot.name.clone(),
         controller: config.controller.name().to_string(),
-        flights: vec![metrics.finish(summary.distance_m)],
+        flights: vec![flown.metrics],
         timings,
         feature_len,
         samples: samples.iter().map(|s| s.meta.clone()).collect(),
     };
     Ok((header, samples))
-}
-
-/// The seed of one unit: distinct per run seed, iteration and map.
-fn unit_seed(seed: u64, k: u32, map: &str) -> u64 {
-    let h = map.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    let mut x = seed ^ h ^ (u64::from(k) + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    // splitmix64's finaliser.
-    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    x ^ (x >> 31)
 }
 
 /// Writes `value` as pretty JSON to `path`, atomically.
@@ -552,12 +476,8 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), DaggerError> {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DaggerError> {
-    write_atomically(path, bytes)
-        .map(|_| ())
-        .map_err(|e| DaggerError::Io {
-            path: e.path,
-            reason: e.reason,
-        })
+    write_atomically(path, bytes)?;
+    Ok(())
 }
 
 /// Writes `metrics.json` (the reports) and `metrics.csv` (one row per iteration and map,

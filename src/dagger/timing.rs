@@ -5,8 +5,10 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::camera::{Camera, Frame, Sensor};
+use crate::camera::Camera;
+
 use crate::flight::FlightState;
+use crate::observation::{Frame, Sensor};
 use crate::world::World;
 
 /// Seconds spent per activity.

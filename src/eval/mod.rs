@@ -1,12 +1,12 @@
-//! Evaluation: the paper's metrics, defined once, the statistics, the baselines and map
-//! similarity the experiments use.
+//! Evaluation beyond the metrics of one flight (`episode::FlightMetrics`): the
+//! statistics, the behavioural-cloning and teach-and-repeat baselines, and map similarity.
 
-mod metrics;
+mod baseline;
 mod similarity;
 mod stats;
 mod teach_repeat;
 
-pub use metrics::{FlightMetrics, MetricsBuilder, combine};
+pub use baseline::{BaselineError, BaselineTrial, baseline_table, fly_baseline};
 pub use similarity::{FrameSimilarity, compare_maps};
 pub use stats::{MeanStd, Welch, mean_std, welch_t_test};
 pub use teach_repeat::{Keyframe, Route, TeachRepeat, teach};

@@ -7,9 +7,11 @@ use image::RgbImage;
 use image_compare::Algorithm;
 use serde::{Deserialize, Serialize};
 
-use crate::camera::{Camera, CameraError, Frame, downsample};
+use crate::camera::{Camera, CameraError, downsample};
+
 use crate::episode::spawn_state;
 use crate::flight::FlightParams;
+use crate::observation::Frame;
 use crate::world::World;
 
 /// Two frames compared.

@@ -7,10 +7,12 @@
 
 use std::time::Instant;
 
-use crate::camera::{Frame, downsample};
-use crate::episode::{Episode, EpisodeConfig};
+use crate::camera::downsample;
+use crate::episode::EpisodeConfig;
+use crate::observation::{Frame, Observation, Sensor};
 use crate::pilot::{Pilot, PilotProfile};
-use crate::policy::{Controller, Explanation, Observation};
+use crate::policy::{Controller, Explanation};
+use crate::runner::{EachStep, FlightRun, HookError, RunError, StepView};
 use crate::world::World;
 
 /// Keyframe image size, pixels.
@@ -74,30 +76,35 @@ pub fn teach(
     world: &World,
     config: EpisodeConfig,
     pilot: PilotProfile,
-    sensor: &mut dyn crate::camera::Sensor,
+    sensor: &mut dyn Sensor,
     hfov_deg: f32,
     spacing_m: f32,
-) -> Route {
-    let mut episode = Episode::new(world, config)
-        .with_pilot(Pilot::new(pilot, 0))
-        .with_sensor(sensor);
+) -> Result<Route, RunError> {
     let mut keyframes = Vec::new();
     let mut next_at = 0.0;
-    while let Some(r) = episode.step() {
-        if r.distance_m >= next_at {
-            let frame = episode.frame().expect("the episode has a camera");
+    let mut keep = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
+        if let Some(frame) = s.frame
+            && s.record.distance_m >= next_at
+        {
             keyframes.push(Keyframe {
                 image: key_image(frame),
-                position: r.position,
-                command_dps: r.executed_dps,
+                position: s.record.position,
+                command_dps: s.record.executed_dps,
             });
-            next_at = r.distance_m + spacing_m;
+            next_at = s.record.distance_m + spacing_m;
         }
-    }
-    Route {
+        Ok(())
+    });
+    let map = world.spec.to_string();
+    FlightRun::new(world, &map, config)
+        .pilot(Pilot::new(pilot, 0))
+        .sensor(sensor)
+        .hook(&mut keep)
+        .run()?;
+    Ok(Route {
         keyframes,
         hfov_deg,
-    }
+    })
 }
 
 /// Repeats a taught route.

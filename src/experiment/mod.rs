@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
 use crate::dagger::DaggerError;
-use crate::record::write_atomically;
+use crate::files::write_atomically;
 
 /// What `study.json` holds: the scale and which slice of the units this folder runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -48,14 +48,27 @@ pub enum StudyError {
         /// Why.
         source: Box<DaggerError>,
     },
-    /// A file could not be read or written.
-    #[error("{}: {reason}", path.display())]
-    File {
+    /// A file could not be read.
+    #[error("cannot read '{}'", path.display())]
+    Read {
         /// The file.
         path: PathBuf,
         /// Why.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
+    /// A results file is not what the study wrote.
+    #[error("'{}' is corrupt", path.display())]
+    Corrupt {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A file could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::files::FileError),
     /// Folders that do not fit together.
     #[error("{0}")]
     Mismatch(String),
@@ -87,11 +100,11 @@ pub fn result_path(out: &Path, name: &str) -> PathBuf {
     out.join("units").join(name).join("result.json")
 }
 
-fn file_err(path: &Path) -> impl Fn(String) -> StudyError + '_ {
-    move |reason| StudyError::File {
+fn read_file(path: &Path) -> Result<Vec<u8>, StudyError> {
+    std::fs::read(path).map_err(|source| StudyError::Read {
         path: path.to_path_buf(),
-        reason,
-    }
+        source,
+    })
 }
 
 /// Runs the units of `shard` (all without one) into `out`, resuming committed ones, and,
@@ -107,82 +120,70 @@ pub fn run_study(
     progress: &mut (dyn FnMut(StudyProgress<'_>) + Send),
 ) -> Result<Option<PathBuf>, StudyError> {
     crate::threads::on_one_rayon_thread(|| {
-        run_here(scale, shard, out, record, encoder, camera, progress)
-    })
-}
-
-fn run_here(
-    scale: &Scale,
-    shard: Option<Shard>,
-    out: &Path,
-    record: bool,
-    encoder: &Path,
-    camera: &mut Camera,
-    progress: &mut (dyn FnMut(StudyProgress<'_>) + Send),
-) -> Result<Option<PathBuf>, StudyError> {
-    let study = StudyFile {
-        scale: scale.clone(),
-        shard,
-    };
-    let study_path = out.join("study.json");
-    if study_path.exists() {
-        let stored: StudyFile = read_json(&study_path)?;
-        if stored != study {
-            return Err(StudyError::Mismatch(format!(
-                "{} holds a study of another scale or shard ({} {:?}); choose another --out",
-                out.display(),
-                stored.scale.name,
-                stored.shard
-            )));
-        }
-    } else {
-        write_json(&study_path, &study)?;
-    }
-    let all = scale.units();
-    let mine: Vec<&String> = all
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
-        .map(|(_, u)| u)
-        .collect();
-    for (i, name) in mine.iter().enumerate() {
-        let path = result_path(out, name);
-        let done = path.exists();
-        progress(StudyProgress::Unit {
-            name,
-            index: i + 1,
-            count: mine.len(),
-            done,
-        });
-        if done {
-            continue;
-        }
-        let dir = path.parent().expect("units/NAME").to_path_buf();
-        let started = Instant::now();
-        let mut on_step = || progress(StudyProgress::Step);
-        let mut cx = UnitContext {
-            scale,
-            dir: &dir,
-            record,
-            encoder,
-            camera,
-            on_step: &mut on_step,
+        let study = StudyFile {
+            scale: scale.clone(),
+            shard,
         };
-        let result = run_unit(name, &mut cx).map_err(|source| StudyError::Unit {
-            unit: name.to_string(),
-            source: Box::new(source),
-        })?;
-        write_json(
-            &dir.join("timing.json"),
-            &serde_json::json!({ "wall_s": started.elapsed().as_secs_f64() }),
-        )?;
-        write_json(&path, &result)?;
-    }
-    if mine.len() == all.len() {
-        let results = read_results(out, &all)?;
-        return Ok(Some(write_report(scale, &results, out)?));
-    }
-    Ok(None)
+        let study_path = out.join("study.json");
+        if study_path.exists() {
+            let stored: StudyFile = read_json(&study_path)?;
+            if stored != study {
+                return Err(StudyError::Mismatch(format!(
+                    "{} holds a study of another scale or shard ({} {:?}); choose another --out",
+                    out.display(),
+                    stored.scale.name,
+                    stored.shard
+                )));
+            }
+        } else {
+            write_json(&study_path, &study)?;
+        }
+        let all = scale.units();
+        let mine: Vec<&String> = all
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| shard.is_none_or(|s| s.owns(*i)))
+            .map(|(_, u)| u)
+            .collect();
+        for (i, name) in mine.iter().enumerate() {
+            let path = result_path(out, name);
+            let done = path.exists();
+            progress(StudyProgress::Unit {
+                name,
+                index: i + 1,
+                count: mine.len(),
+                done,
+            });
+            if done {
+                continue;
+            }
+            let dir = path.parent().expect("units/NAME").to_path_buf();
+            let started = Instant::now();
+            let mut on_step = || progress(StudyProgress::Step);
+            let mut cx = UnitContext {
+                scale,
+                dir: &dir,
+                record,
+                encoder,
+                camera,
+                on_step: &mut on_step,
+            };
+            let result = run_unit(name, &mut cx).map_err(|source| StudyError::Unit {
+                unit: name.to_string(),
+                source: Box::new(source),
+            })?;
+            write_json(
+                &dir.join("timing.json"),
+                &serde_json::json!({ "wall_s": started.elapsed().as_secs_f64() }),
+            )?;
+            write_json(&path, &result)?;
+        }
+        if mine.len() == all.len() {
+            let results = read_results(out, &all)?;
+            return Ok(Some(write_report(scale, &results, out)?));
+        }
+        Ok(None)
+    })
 }
 
 /// Merges shard folders into `out`: checks they ran the same scale and, together, every
@@ -226,9 +227,8 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<PathBuf, StudyError> {
         },
     )?;
     for (unit, from) in &found {
-        let bytes = std::fs::read(from).map_err(|e| file_err(from)(e.to_string()))?;
-        let to = result_path(out, unit);
-        write_atomically(&to, &bytes).map_err(|e| file_err(&to)(e.reason))?;
+        let bytes = read_file(from)?;
+        write_atomically(&result_path(out, unit), &bytes)?;
     }
     let results = read_results(out, &all)?;
     Ok(write_report(&scale, &results, out)?)
@@ -242,12 +242,14 @@ fn read_results(out: &Path, units: &[String]) -> Result<BTreeMap<String, UnitRes
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, StudyError> {
-    let bytes = std::fs::read(path).map_err(|e| file_err(path)(e.to_string()))?;
-    serde_json::from_slice(&bytes).map_err(|e| file_err(path)(format!("corrupt: {e}")))
+    serde_json::from_slice(&read_file(path)?).map_err(|source| StudyError::Corrupt {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<(), StudyError> {
     let bytes = serde_json::to_vec_pretty(value).expect("results serialise");
-    write_atomically(path, &bytes).map_err(|e| file_err(path)(e.reason))?;
+    write_atomically(path, &bytes)?;
     Ok(())
 }

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::policy::ControllerKind;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -14,12 +15,27 @@ static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// A plot that could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
-#[error("{}: cannot draw the figure: {reason}", path.display())]
-pub struct PlotError {
-    /// The figure file.
-    pub path: std::path::PathBuf,
-    /// Why.
-    pub reason: String,
+pub enum PlotError {
+    /// plotters failed (its errors are generic over the backend, so kept as text).
+    #[error("{}: cannot draw the figure: {reason}", path.display())]
+    Draw {
+        /// The figure file.
+        path: std::path::PathBuf,
+        /// What plotters said.
+        reason: String,
+    },
+    /// The picture could not be encoded.
+    #[error("{}: cannot encode the figure as PNG", path.display())]
+    Encode {
+        /// The figure file.
+        path: std::path::PathBuf,
+        /// What the encoder said.
+        #[source]
+        source: image::ImageError,
+    },
+    /// The file could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::files::FileError),
 }
 
 /// One series of bars: a name for the legend, a colour, and per category a mean and a
@@ -58,12 +74,8 @@ pub struct Histogram {
 
 /// The colour of each controller type in every figure.
 pub fn controller_colour(name: &str) -> RGBColor {
-    match name {
-        "ridge" => RGBColor(230, 140, 30),
-        "e2e" => RGBColor(200, 50, 60),
-        "vae" => RGBColor(40, 110, 200),
-        _ => RGBColor(110, 110, 110),
-    }
+    let [r, g, b] = ControllerKind::parse(name).map_or([110, 110, 110], |k| k.info().colour);
+    RGBColor(r, g, b)
 }
 
 fn register_font() {
@@ -74,7 +86,7 @@ fn register_font() {
 }
 
 fn err(path: &Path) -> impl Fn(String) -> PlotError + '_ {
-    move |reason| PlotError {
+    move |reason| PlotError::Draw {
         path: path.to_path_buf(),
         reason,
     }
@@ -284,7 +296,10 @@ fn write_png(path: &Path, rgb: &[u8], w: u32, h: u32) -> Result<(), PlotError> {
         h,
         image::ExtendedColorType::Rgb8,
     )
-    .map_err(|x| err(path)(x.to_string()))?;
-    crate::record::write_atomically(path, &png).map_err(|x| err(path)(x.reason))?;
+    .map_err(|source| PlotError::Encode {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    crate::files::write_atomically(path, &png)?;
     Ok(())
 }

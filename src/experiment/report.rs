@@ -11,9 +11,9 @@ use serde::Serialize;
 use super::Scale;
 use super::plot::{Bars, Histogram, Panel, PlotError, controller_colour, grouped_bars, histograms};
 use super::units::{PilotResult, SimilarityResult, TeachRepeatResult, UnitResult};
-use crate::dagger::ControllerKind;
 use crate::eval::{MeanStd, Welch, mean_std, welch_t_test};
-use crate::record::write_atomically;
+use crate::files::write_atomically;
+use crate::policy::ControllerKind;
 
 /// The report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -22,19 +22,18 @@ pub enum ReportError {
     #[error(transparent)]
     Plot(#[from] PlotError),
     /// A file could not be written.
-    #[error("{}: {reason}", path.display())]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        reason: String,
-    },
+    #[error(transparent)]
+    Write(#[from] crate::files::FileError),
     /// Results are missing.
     #[error("the study's results lack {0}")]
     Missing(String),
 }
 
 const DIFFICULTIES: [&str; 3] = ["easy", "medium", "hard"];
+/// The groups' controllers by name, as the results are keyed.
+const RIDGE: &str = ControllerKind::Ridge.name();
+const E2E: &str = ControllerKind::E2e.name();
+const VAE: &str = ControllerKind::Vae.name();
 const SIGNIFICANCE: f64 = 0.10;
 
 /// One Table 3 entry.
@@ -120,10 +119,6 @@ pub fn write_report(
         })
         .ok_or_else(|| ReportError::Missing("the similarity unit".into()))?;
     let n = numbers(scale, &pilots, teach_repeat, similarity);
-    std::fs::create_dir_all(dir).map_err(|e| ReportError::Write {
-        path: dir.to_path_buf(),
-        reason: e.to_string(),
-    })?;
     write(
         dir,
         "results.json",
@@ -158,7 +153,7 @@ fn numbers(
 ) -> Numbers {
     let iterations: Vec<u32> = (1..=scale.iterations).collect();
     let mut fig11 = BTreeMap::new();
-    for c in ControllerKind::ALL {
+    for c in ControllerKind::LEARNED {
         let group = by_group(pilots, c);
         let mut per = BTreeMap::new();
         for d in DIFFICULTIES {
@@ -203,7 +198,7 @@ fn numbers(
     let mut best = BTreeMap::new();
     let mut fig16 = BTreeMap::new();
     let mut fig17 = BTreeMap::new();
-    for c in ControllerKind::ALL {
+    for c in ControllerKind::LEARNED {
         let group = by_group(pilots, c);
         table4.insert(
             c.name().to_string(),
@@ -245,7 +240,7 @@ fn numbers(
         }
     }
     let vae_best = best
-        .get("vae")
+        .get(VAE)
         .and_then(|n| pilots.iter().find(|p| p.pilot == *n));
     let fig18 = Fig18 {
         vae_pilot: vae_best.map(|p| p.pilot),
@@ -271,10 +266,7 @@ fn numbers(
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> Result<PathBuf, ReportError> {
     let path = dir.join(name);
-    write_atomically(&path, bytes).map_err(|e| ReportError::Write {
-        path: e.path,
-        reason: e.reason,
-    })
+    Ok(write_atomically(&path, bytes)?)
 }
 
 fn write_csvs(dir: &Path, n: &Numbers) -> Result<(), ReportError> {
@@ -398,7 +390,7 @@ fn draw(dir: &Path, n: &Numbers, pilots: &[&PilotResult]) -> Result<(), ReportEr
         &panels,
     )?;
     let single = |labels: Vec<String>, values: Vec<(f64, f64)>| -> Vec<Panel> {
-        let series = ControllerKind::ALL
+        let series = ControllerKind::LEARNED
             .iter()
             .map(|c| Bars {
                 name: c.name().into(),
@@ -520,7 +512,7 @@ fn draw(dir: &Path, n: &Numbers, pilots: &[&PilotResult]) -> Result<(), ReportEr
                     "vae (pilot {})",
                     f.vae_pilot.map_or("-".into(), |p| p.to_string())
                 ),
-                colour: controller_colour("vae"),
+                colour: controller_colour(VAE),
                 values: vec![
                     f.vae_training_map_m.map(|d| (f64::from(d), 0.0)),
                     f.vae_test_map_m.map(|d| (d, 0.0)),
@@ -542,7 +534,7 @@ fn draw(dir: &Path, n: &Numbers, pilots: &[&PilotResult]) -> Result<(), ReportEr
         "distance (m)",
         &f18,
     )?;
-    let panels19: Vec<(String, Vec<Histogram>)> = ControllerKind::ALL
+    let panels19: Vec<(String, Vec<Histogram>)> = ControllerKind::LEARNED
         .iter()
         .map(|c| {
             let group = by_group(pilots, *c);
@@ -622,10 +614,10 @@ fn markdown(n: &Numbers) -> String {
     let mut cells = 0;
     for d in DIFFICULTIES {
         for k in 0..=last {
-            let v = mean_ir("vae", d, k);
+            let v = mean_ir(VAE, d, k);
             if v.is_finite() {
                 cells += 1;
-                if v < mean_ir("ridge", d, k) && v < mean_ir("e2e", d, k) {
+                if v < mean_ir(RIDGE, d, k) && v < mean_ir(E2E, d, k) {
                     wins += 1;
                 }
             }
@@ -645,9 +637,9 @@ fn markdown(n: &Numbers) -> String {
                 s,
                 "| {d} | {} | {} | {} | {} |",
                 k + 1,
-                cell("ridge"),
-                cell("e2e"),
-                cell("vae")
+                cell(RIDGE),
+                cell(E2E),
+                cell(VAE)
             );
         }
     }
@@ -656,7 +648,7 @@ fn markdown(n: &Numbers) -> String {
         "\n- Paper: \"the VAE-based controller has the lowest intervention rate across various maps with different difficulty levels\" — here the VAE is lowest in {wins} of {cells} (difficulty, iteration) cells: {}.",
         verdict((cells > 0).then_some(wins == cells))
     );
-    let decreasing: Vec<String> = ["ridge", "e2e", "vae"]
+    let decreasing: Vec<String> = [RIDGE, E2E, VAE]
         .iter()
         .filter(|c| {
             DIFFICULTIES
@@ -678,7 +670,7 @@ fn markdown(n: &Numbers) -> String {
         },
         verdict(Some(decreasing.len() == 3))
     );
-    let hard_highest = ["ridge", "e2e", "vae"].iter().all(|c| {
+    let hard_highest = [RIDGE, E2E, VAE].iter().all(|c| {
         (0..=last)
             .all(|k| mean_ir(c, "hard", k) >= mean_ir(c, "easy", k).max(mean_ir(c, "medium", k)))
     });
@@ -687,7 +679,7 @@ fn markdown(n: &Numbers) -> String {
         "- Paper: \"the intervention rate in [hard] maps are higher than in the easy and medium maps\" — {}.\n",
         verdict(Some(hard_highest))
     );
-    if scale.iterations < 2 || n.fig11["vae"]["easy"].first().is_none_or(|m| m.n < 2) {
+    if scale.iterations < 2 || n.fig11[VAE]["easy"].first().is_none_or(|m| m.n < 2) {
         let _ = writeln!(
             s,
             "  (With fewer than two pilots per group there is no spread to test.)\n"
@@ -749,9 +741,9 @@ fn markdown(n: &Numbers) -> String {
         let _ = writeln!(s, "| {l} | {:.1} ± {:.1} | {d13:.1} |", m.mean, m.std);
     }
     let (r12, e12, v12) = (
-        group_mean(&f12, "ridge"),
-        group_mean(&f12, "e2e"),
-        group_mean(&f12, "vae"),
+        group_mean(&f12, RIDGE),
+        group_mean(&f12, E2E),
+        group_mean(&f12, VAE),
     );
     let _ = writeln!(
         s,
@@ -780,9 +772,9 @@ fn markdown(n: &Numbers) -> String {
         }
     );
     let (r13, e13, v13) = (
-        group_mean(&n.fig13, "ridge"),
-        group_mean(&n.fig13, "e2e"),
-        group_mean(&n.fig13, "vae"),
+        group_mean(&n.fig13, RIDGE),
+        group_mean(&n.fig13, E2E),
+        group_mean(&n.fig13, VAE),
     );
     let _ = writeln!(
         s,
@@ -795,15 +787,15 @@ fn markdown(n: &Numbers) -> String {
     let _ = writeln!(
         s,
         "## Table 4: processing time per frame\n\n| controller | ms per frame (paper) | ms per frame (here) |\n|---|---|---|\n| ridge | 66.8 | {:.2} |\n| e2e | 3.4 | {:.2} |\n| vae | 2.8 | {:.2} |\n",
-        ms("ridge"),
-        ms("e2e"),
-        ms("vae")
+        ms(RIDGE),
+        ms(E2E),
+        ms(VAE)
     );
     let _ = writeln!(
         s,
         "- Paper: ridge is slowest (feature extraction), the VAE \"slightly faster\" than the ResNet-8 — {}. Times include resizing and, for ridge, the features; they are wall-clock times on this machine (and vary with its load).\n",
         verdict(Some(
-            ms("ridge") > ms("e2e") && ms("ridge") > ms("vae") && ms("vae") <= ms("e2e")
+            ms(RIDGE) > ms(E2E) && ms(RIDGE) > ms(VAE) && ms(VAE) <= ms(E2E)
         ))
     );
 
@@ -854,7 +846,7 @@ fn markdown(n: &Numbers) -> String {
                 .and_then(|v| v.iter().find(|(x, _)| x == l))
                 .map_or(f64::NAN, |(_, d)| *d)
         };
-        at("vae") >= at("ridge") && at("vae") >= at("e2e")
+        at(VAE) >= at(RIDGE) && at(VAE) >= at(E2E)
     });
     let _ = writeln!(
         s,

@@ -11,17 +11,14 @@ use serde::{Deserialize, Serialize};
 use super::Scale;
 use crate::camera::Camera;
 use crate::dagger::{
-    self, ControllerKind, DaggerConfig, DaggerError, Learner, Mode, RunOptions, TrainingBudget,
-    weights_dir,
+    self, DaggerConfig, DaggerError, Learner, Mode, RunOptions, TrainingBudget, weights_dir,
 };
-use crate::episode::{Episode, EpisodeConfig, FlightMeta, OnFailure, Start};
-use crate::eval::{
-    FlightMetrics, FrameSimilarity, MetricsBuilder, TeachRepeat, combine, compare_maps, teach,
-};
+use crate::episode::{EpisodeConfig, FlightMetrics, OnFailure, Start, combine};
+use crate::eval::{FrameSimilarity, TeachRepeat, compare_maps, teach};
 use crate::flight::FlightParams;
 use crate::pilot::{Level, Pilot, PilotProfile};
-use crate::policy::Controller;
-use crate::record::{FlightFile, FlightFileSpec, Views};
+use crate::policy::{Controller, ControllerKind};
+use crate::runner::{EachStep, FlightRun, HookError, RecordInto, StepView};
 use crate::world::{Light, World, resolve};
 
 /// One DAgger iteration of a pilot, per difficulty.
@@ -192,7 +189,7 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         })
         .collect::<Result<Vec<_>, DaggerError>>()?;
     let weights = weights_dir(&dagger_dir, scale.iterations);
-    let agent = || learner.controller(&weights);
+    let agent = || learner.controller(&weights).map(|l| l.controller);
     let test_spec = resolve(&scale.test_map)?;
     let test = World::generate(&test_spec);
     let mut tester = Tester {
@@ -334,68 +331,42 @@ impl Tester<'_> {
         id: &str,
     ) -> Result<Flown, DaggerError> {
         let name = agent.name().to_string();
-        let meta = FlightMeta {
-            rivernav_version: crate::VERSION.into(),
-            map: map.to_string(),
-            map_spec: world.spec.clone(),
-            config: config.clone(),
-            controller: Some(name.clone()),
-            weights_sha256: None,
-            pilot: pilot.as_ref().map(|p| p.profile.clone()),
-        };
-        let mut recorder = match &self.record_dir {
-            Some(dir) => {
-                let topdown = self.camera.topdown(world, 2048)?;
-                let spec = FlightFileSpec {
-                    id: &name,
-                    views: Views {
-                        camera: true,
-                        network: name != "ridge",
-                    },
-                    world,
-                    topdown: Some(&topdown),
-                    meta: &meta,
-                    hfov_deg: self.camera.params().hfov_deg,
-                };
-                Some(FlightFile::create(&dir.join(format!("{id}.rrd")), &spec)?)
-            }
+        let recording = match &self.record_dir {
+            Some(dir) => Some(RecordInto::file(
+                dir.join(format!("{id}.rrd")),
+                &name,
+                self.camera,
+                world,
+            )?),
             None => None,
         };
-        let dt = config.flight.control_dt_s;
-        let mut episode = Episode::new(world, config)
-            .with_agent(agent)
-            .with_sensor(&mut *self.camera);
-        if let Some(p) = pilot {
-            episode = episode.with_pilot(p);
-        }
-        let mut metrics = MetricsBuilder::new(dt);
         let mut commands = Vec::new();
         let mut positions = Vec::new();
-        while let Some(r) = episode.step() {
+        let processing = &mut self.processing;
+        let on_step = &mut self.on_step;
+        let mut keep = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
+            let r = s.record;
             positions.push(r.position);
-            let explanation = recorder.is_some().then(|| episode.explanation()).flatten();
-            let ms = episode.agent().and_then(|a| a.processing_ms());
-            self.processing.extend(ms);
-            metrics.push(&r, ms);
+            processing.extend(s.agent.and_then(|a| a.processing_ms()));
             if let (Some(p), Some(a)) = (r.pilot_dps, r.agent_dps) {
                 commands.push([p, a]);
             }
-            if let Some(rec) = recorder.as_mut() {
-                rec.recorder()
-                    .record(&r, episode.frame(), explanation.as_ref())?;
-            }
-            (self.on_step)();
+            on_step();
+            Ok(())
+        });
+        let mut run = FlightRun::new(world, map, config)
+            .agent(agent)
+            .sensor(&mut *self.camera)
+            .hook(&mut keep);
+        if let Some(p) = pilot {
+            run = run.pilot(p);
         }
-        let summary = episode.summary().clone();
-        drop(episode);
-        if let Some(e) = self.camera.take_error() {
-            return Err(e.into());
+        if let Some(r) = recording {
+            run = run.record(r);
         }
-        if let Some(rec) = recorder {
-            rec.finish(&summary)?;
-        }
+        let flown = run.run()?;
         Ok(Flown {
-            metrics: metrics.finish(summary.distance_m),
+            metrics: flown.metrics,
             commands,
             positions,
         })
@@ -422,7 +393,7 @@ fn teach_repeat_unit(cx: &mut UnitContext<'_>) -> Result<TeachRepeatResult, Dagg
         &mut *cx.camera,
         hfov,
         1.0,
-    );
+    )?;
     let keyframes = route.keyframes.len();
     let path: Vec<[f32; 3]> = route.keyframes.iter().map(|k| k.position).collect();
     let mut tester = Tester {

@@ -14,21 +14,9 @@ use rerun::{
 use serde::Serialize;
 
 use super::read::{ReadError, Recording};
-use crate::failure::{Failure, FailureCause};
+use crate::failure::{Failure, FailureCause, TAGS};
 use crate::record::{RecordError, map_xy, schema};
 use crate::world::World;
-
-/// Every tag a failure can carry, in the order the bar charts show them.
-pub const TAGS: [&str; 8] = [
-    "branch",
-    "trunk",
-    "canopy",
-    "bush",
-    "bank",
-    "left_river",
-    "no_river_in_view",
-    "in_shadow",
-];
 
 /// Failures closer than this to a hot-spot's centre belong to it, m.
 pub const HOTSPOT_RADIUS_M: f32 = 8.0;
@@ -108,12 +96,13 @@ pub enum HotspotError {
     #[error(transparent)]
     Read(#[from] ReadError),
     /// A folder could not be listed.
-    #[error("cannot list '{}': {reason}", path.display())]
+    #[error("cannot list '{}'", path.display())]
     List {
         /// The folder.
         path: PathBuf,
         /// Why.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
     /// Writing the recording failed.
     #[error(transparent)]
@@ -129,9 +118,9 @@ impl From<rerun::RecordingStreamError> for HotspotError {
 /// The `.rrd` files among `paths`: files as given, folders searched recursively.
 pub fn find_recordings(paths: &[PathBuf]) -> Result<Vec<PathBuf>, HotspotError> {
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), HotspotError> {
-        let list = |e: std::io::Error| HotspotError::List {
+        let list = |source: std::io::Error| HotspotError::List {
             path: dir.to_path_buf(),
-            reason: e.to_string(),
+            source,
         };
         let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
             .map_err(list)?

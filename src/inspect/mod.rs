@@ -8,7 +8,7 @@ mod read;
 mod viewer;
 
 pub use hotspots::{
-    FoundFailure, Hotspot, HotspotError, HotspotReport, TAGS, analyse, find_recordings, map_entity,
+    FoundFailure, Hotspot, HotspotError, HotspotReport, analyse, find_recordings, map_entity,
 };
 pub use merge::{Merge, MergeError, MergedFlight};
 pub use read::Stamp;

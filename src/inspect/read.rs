@@ -14,12 +14,13 @@ use crate::record::schema;
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
     /// The path does not exist or cannot be opened.
-    #[error("cannot open '{}': {reason}", path.display())]
+    #[error("cannot open '{}'", path.display())]
     Open {
         /// The file.
         path: PathBuf,
         /// Why.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
     /// Not an `.rrd` file, or corrupt from the start.
     #[error("'{}' is not a readable Rerun recording: {reason}", path.display())]
@@ -56,9 +57,9 @@ pub struct Recording {
 impl Recording {
     /// Reads a rivernav recording.
     pub fn read(path: &Path) -> Result<Self, ReadError> {
-        let file = std::fs::File::open(path).map_err(|e| ReadError::Open {
+        let file = std::fs::File::open(path).map_err(|source| ReadError::Open {
             path: path.to_path_buf(),
-            reason: e.to_string(),
+            source,
         })?;
         let corrupt = |reason: String| ReadError::Corrupt {
             path: path.to_path_buf(),

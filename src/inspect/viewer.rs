@@ -166,9 +166,9 @@ pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, View
 }
 
 fn read_messages(path: &Path) -> Result<Vec<rerun::log::LogMsg>, ReadError> {
-    let file = std::fs::File::open(path).map_err(|e| ReadError::Open {
+    let file = std::fs::File::open(path).map_err(|source| ReadError::Open {
         path: path.to_path_buf(),
-        reason: e.to_string(),
+        source,
     })?;
     let decoder =
         DecoderApp::decode_eager(BufReader::new(file)).map_err(|e| ReadError::Corrupt {

@@ -8,7 +8,7 @@ use prost::Message as _;
 use serde::Deserialize;
 
 use super::ImageKind;
-use crate::camera::Frame;
+use crate::observation::Frame;
 
 /// Width of the frames the controllers see (the camera's default, what they were trained on).
 pub const FRAME_WIDTH: u32 = 320;

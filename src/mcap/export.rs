@@ -26,8 +26,8 @@ use foxglove::messages::{
 use foxglove::{Context, Encode};
 
 use super::McapError;
+use crate::files::PendingFile;
 use crate::inspect::{Recording, Stamp};
-use crate::record::PendingFile;
 use crate::record::schema::{self, flight_entity};
 
 /// The yaw rates of one control step, in a message Foxglove plots (`/yaw.executed_dps`, …).

@@ -15,19 +15,21 @@ pub use source::{ImageKind, ImageTopic, McapSource};
 
 use std::path::PathBuf;
 
+use crate::files::FileError;
 use crate::inspect::ReadError;
-use crate::record::{OutputError, RecordError};
+use crate::record::RecordError;
 
 /// An MCAP file that cannot be read, replayed or written.
 #[derive(Debug, thiserror::Error)]
 pub enum McapError {
     /// The file cannot be opened or read.
-    #[error("cannot read '{}': {reason}", path.display())]
+    #[error("cannot read '{}'", path.display())]
     Open {
         /// The file.
         path: PathBuf,
         /// Why.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
     /// Not an MCAP file, or corrupt before its first message.
     #[error("'{}' is not a readable MCAP file: {reason}", path.display())]
@@ -106,7 +108,7 @@ pub enum McapError {
     Read(#[from] ReadError),
     /// The output path is unusable.
     #[error(transparent)]
-    Output(#[from] OutputError),
+    Output(#[from] FileError),
     /// The replay's recording could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),

@@ -10,7 +10,8 @@ use serde::Serialize;
 use super::McapError;
 use super::decode::{FRAME_HEIGHT, FRAME_WIDTH, decode_frame, to_controller_size};
 use super::source::{ImageTopic, McapSource};
-use crate::policy::{Controller, Observation};
+use crate::observation::Observation;
+use crate::policy::Controller;
 use crate::record::{ReplayRecorder, RrdFile, replay_blueprint};
 
 /// What to replay, with what, and where to write it.
@@ -20,8 +21,6 @@ pub struct ReplayOptions<'a> {
     pub topic: Option<&'a str>,
     /// The recording to write (.rrd).
     pub out: &'a Path,
-    /// Show the network views (the network's input and the VAE's reconstruction).
-    pub network_views: bool,
     /// SHA-256 of the controller's weights, for the recording's metadata.
     pub weights_sha256: Option<&'a str>,
 }
@@ -81,7 +80,7 @@ pub fn replay(
 ) -> Result<ReplayReport, McapError> {
     let topic = source.choose(options.topic)?;
     let id = controller.name().to_string();
-    let rrd = RrdFile::create(options.out, replay_blueprint(&id, options.network_views))?;
+    let rrd = RrdFile::create(options.out, replay_blueprint(&id, controller.views()))?;
     let meta = ReplayMeta {
         rivernav_version: crate::VERSION,
         source: source.path().display().to_string(),

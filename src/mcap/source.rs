@@ -98,9 +98,9 @@ impl McapSource {
     /// Reads `path` and its channels (from the summary, or by reading it through when it has
     /// none).
     pub fn open(path: &Path) -> Result<Self, McapError> {
-        let bytes = std::fs::read(path).map_err(|e| McapError::Open {
+        let bytes = std::fs::read(path).map_err(|source| McapError::Open {
             path: path.to_path_buf(),
-            reason: e.to_string(),
+            source,
         })?;
         let corrupt = |reason: String| McapError::Corrupt {
             path: path.to_path_buf(),

@@ -6,12 +6,13 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::gradcam::{GradCam, at_input};
-use super::net_input;
-use super::resnet8::{ResNet8, ResNet8Fast};
-use super::weights::{Model, WeightsError};
-use super::{Controller, Explanation, Observation};
-use crate::camera::Frame;
+use super::{Controller, Explanation};
+use crate::nets::net_input;
+use crate::nets::{GradCam, at_input};
+use crate::nets::{Model, WeightsError};
+use crate::nets::{ResNet8, ResNet8Fast};
+use crate::observation::Frame;
+use crate::observation::Observation;
 
 /// What a network controller keeps of its last frame, to explain it.
 pub(crate) struct LastFrame {
@@ -23,6 +24,21 @@ pub(crate) struct LastFrame {
     pub processing_ms: f32,
     /// The network's output before the clamp, deg/s.
     pub yaw_rate_dps: f32,
+}
+
+impl LastFrame {
+    /// Runs `net` on the 64×64 input of `frame`, timing the whole (resizing included).
+    pub(crate) fn run(frame: &Frame, net: impl FnOnce(&Frame) -> f32) -> Self {
+        let start = Instant::now();
+        let input = net_input::input_frame(frame);
+        let yaw_rate_dps = net(&input);
+        Self {
+            input,
+            frame_size: (frame.width, frame.height),
+            processing_ms: start.elapsed().as_secs_f32() * 1e3,
+            yaw_rate_dps,
+        }
+    }
 }
 
 /// `yaw_rate_dps` clamped to ±`limit`; 0 when not finite.
@@ -74,11 +90,6 @@ impl E2eController {
         self.model
     }
 
-    /// Threads for inference: 1 (default) the calling thread, 0 all cores.
-    pub fn set_threads(&mut self, threads: usize) {
-        self.fast.set_threads(threads);
-    }
-
     /// Grad-CAM of the last frame commanded on, from the packed network's activations
     /// (none since the last reset: `None`).
     pub fn grad_cam(&self) -> Option<GradCam> {
@@ -92,24 +103,26 @@ impl E2eController {
 }
 
 impl Controller for E2eController {
+    fn views(&self) -> super::Views {
+        super::ControllerKind::E2e.info().views
+    }
+
+    fn set_threads(&mut self, threads: usize) {
+        self.fast.set_threads(threads);
+    }
+
     fn name(&self) -> &str {
-        "e2e"
+        super::ControllerKind::E2e.name()
     }
 
     /// The network's yaw rate for the frame, clamped to ±`max_yaw_rate_dps`; 0 without a
     /// frame.
     fn command(&mut self, obs: &Observation<'_>) -> f32 {
         let Some(frame) = obs.frame else { return 0.0 };
-        let start = Instant::now();
-        let input = net_input::input_frame(frame);
-        let yaw_rate_dps = self.fast.forward(&input);
-        self.last = Some(LastFrame {
-            input,
-            frame_size: (frame.width, frame.height),
-            processing_ms: start.elapsed().as_secs_f32() * 1e3,
-            yaw_rate_dps,
-        });
-        clamp_command(yaw_rate_dps, self.max_yaw_rate_dps)
+        let last = self
+            .last
+            .insert(LastFrame::run(frame, |x| self.fast.forward(x)));
+        clamp_command(last.yaw_rate_dps, self.max_yaw_rate_dps)
     }
 
     fn reset(&mut self) {
@@ -136,8 +149,8 @@ impl Controller for E2eController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::bench::synthetic_frames;
-    use crate::policy::resnet8::ResNet8Config;
+    use crate::nets::ResNet8Config;
+    use crate::observation::synthetic_frames;
 
     #[test]
     fn commands_clamp_and_explain() -> candle_core::Result<()> {

@@ -3,19 +3,8 @@
 
 use std::sync::Arc;
 
-use super::vae::VaeDecoderFast;
-use crate::camera::Frame;
-
-/// A map of non-negative weights over an image, row-major, top row first, in [0, 1].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Heatmap {
-    /// Width, cells.
-    pub width: u32,
-    /// Height, cells.
-    pub height: u32,
-    /// `width × height` values in [0, 1].
-    pub values: Vec<f32>,
-}
+use crate::nets::{Heatmap, VaeDecoderFast};
+use crate::observation::Frame;
 
 /// A controller's account of its last command.
 #[derive(Debug, Clone, Default, PartialEq)]

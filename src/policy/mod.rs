@@ -1,65 +1,22 @@
-//! Controllers: from what the camera sees to a yaw-rate command.
+//! Controllers: from what the camera sees to a yaw-rate command. The networks they fly
+//! are in `nets`, the hand-made features in `features`.
 
-mod bench;
-mod demos;
 mod e2e_controller;
 mod explanation;
-mod fast;
-pub mod features;
-mod gradcam;
-mod mlp_head;
-mod net_input;
 mod registry;
-mod resnet8;
-mod ridge;
-mod ridge_file;
-mod train;
-mod vae;
+mod ridge_controller;
 mod vae_controller;
-mod weights;
 
-pub use ridge::{
-    LambdaScore, RidgeController, RidgeError, RidgeFit, RidgeFitParams, RidgeModel, log_spaced,
-};
-pub use ridge_file::{RidgeFile, RidgeMeta};
-
-pub use bench::{
-    BenchStats, TrainingThroughput, bench_candle_ms, bench_controller, bench_e2e_ms,
-    bench_training, bench_vae_ms, synthetic_frames,
-};
-pub use demos::{DemoParams, Sample, collect_demos, collect_views};
 pub use e2e_controller::E2eController;
-pub use explanation::{Explanation, Heatmap, Reconstruction};
-pub use gradcam::{
-    GradCam, cam_from_gradient, grad_cam_at, resnet8_grad_cam, upsample_bilinear, vae_grad_cam,
+pub use explanation::{Explanation, Reconstruction};
+pub use registry::{
+    ControllerError, ControllerKind, KindInfo, Loaded, Training, VAE_ENCODER_FILE, Views,
+    assets_dir,
 };
-pub use mlp_head::{MlpHead, MlpHeadConfig, MlpHeadFast};
-pub use net_input::{INPUT_NORMALISATION, INPUT_PX, input_frame, to_input};
-pub use registry::{CONTROLLER_NAMES, ControllerError, Loaded, assets_dir, load_controller};
-pub use resnet8::{ResNet8, ResNet8Config, ResNet8Fast};
-pub use train::{
-    Progress, TrainConfig, TrainError, encode_latents, train_e2e, train_head,
-    train_head_on_latents, train_vae,
-};
-pub use vae::{
-    BetaVae, VaeConfig, VaeDecoderFast, VaeEncoder, VaeEncoderFast, VaeLoss,
-    bce_with_logits_per_image,
-};
+pub use ridge_controller::RidgeController;
 pub use vae_controller::VaeController;
-pub use weights::{
-    EpochLoss, Model, ModelMeta, Network, TrainingData, WeightsError, sha256_file, sidecar_path,
-};
 
-use crate::camera::Frame;
-
-/// What a controller is given each control step: the camera alone, never the map.
-#[derive(Debug, Clone, Copy)]
-pub struct Observation<'a> {
-    /// Time since the flight began, s.
-    pub t_s: f32,
-    /// The camera frame, when the episode has a camera.
-    pub frame: Option<&'a Frame>,
-}
+use crate::observation::Observation;
 
 /// A vision controller.
 pub trait Controller {
@@ -84,6 +41,14 @@ pub trait Controller {
     fn features(&self) -> Option<&[f32]> {
         None
     }
+    /// Threads for its work: 1 the calling thread (the default), 0 all cores.
+    fn set_threads(&mut self, threads: usize) {
+        let _ = threads;
+    }
+    /// The explanation views its recordings show (default: the camera alone).
+    fn views(&self) -> Views {
+        Views::default()
+    }
 }
 
 /// Flies a constant yaw rate whatever it sees: the paper's "no input" UAV, and a baseline.
@@ -95,7 +60,7 @@ pub struct Straight {
 
 impl Controller for Straight {
     fn name(&self) -> &str {
-        "straight"
+        ControllerKind::Straight.name()
     }
     fn command(&mut self, _obs: &Observation<'_>) -> f32 {
         self.yaw_rate_dps

@@ -1,21 +1,135 @@
-//! Controllers by name, with their weights: the shipped defaults in `assets/` or a file the
-//! user names.
+//! Every controller kind rivernav flies, in one table: its name, what its recordings show,
+//! its weights files, how it is trained, and how it is built with the shipped weights or
+//! a file the user names. The command line, DAgger and the report read this table; nothing
+//! else lists controllers.
 
 use std::path::{Path, PathBuf};
 
-use super::{
-    Controller, E2eController, RidgeController, RidgeFile, Straight, VaeController, WeightsError,
-};
+use serde::{Deserialize, Serialize};
 
-/// Names of every controller rivernav can fly.
-pub const CONTROLLER_NAMES: [&str; 4] = ["straight", "ridge", "e2e", "vae"];
+use super::{Controller, E2eController, RidgeController, Straight, VaeController};
+use crate::nets::{RidgeFile, WeightsError};
+
+/// A controller kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// Holds 0 deg/s whatever it sees: the paper's "no input" UAV.
+    Straight,
+    /// Ridge regression on hand-made features (paper, section 3.2.1).
+    Ridge,
+    /// The end-to-end ResNet-8 (section 3.2.2).
+    E2e,
+    /// The β-VAE's frozen encoder and an MLP head (section 3.2.3).
+    Vae,
+}
+
+/// The explanation views a controller's recordings show beside the camera (its attention
+/// map, when it has one, is drawn over the camera frame).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Views {
+    /// The network's input image (64×64).
+    pub network_input: bool,
+    /// The VAE's reconstruction of its input.
+    pub reconstruction: bool,
+}
+
+/// How a controller kind learns from a pilot's labelled frames (`rivernav train` and each
+/// DAgger iteration).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Training {
+    /// Nothing to learn.
+    None,
+    /// The ridge model refitted in closed form on every sample's hand-made features.
+    RidgeOnFeatures,
+    /// The whole network: from scratch on the first data, then fine-tuned on the aggregate.
+    EndToEnd,
+    /// Only the MLP head, on latents of the frozen β-VAE encoder (the paper freezes it).
+    HeadOnFrozenEncoder,
+}
+
+/// One row of the registry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KindInfo {
+    /// Its name, as `--controller` takes it.
+    pub name: &'static str,
+    /// What its recordings show.
+    pub views: Views,
+    /// The weights file it flies (the shipped one in `assets/`, and the one each DAgger
+    /// iteration writes); none for `straight`.
+    pub weights_file: Option<&'static str>,
+    /// How it is trained.
+    pub training: Training,
+    /// Its colour in figures, RGB.
+    pub colour: [u8; 3],
+}
+
+/// The registry, in `ControllerKind`'s order.
+const REGISTRY: [KindInfo; 4] = [
+    // Straight
+    KindInfo {
+        name: "straight",
+        views: Views {
+            network_input: false,
+            reconstruction: false,
+        },
+        weights_file: None,
+        training: Training::None,
+        colour: [110, 110, 110],
+    },
+    // Ridge
+    KindInfo {
+        name: "ridge",
+        views: Views {
+            network_input: false,
+            reconstruction: false,
+        },
+        weights_file: Some("ridge.safetensors"),
+        training: Training::RidgeOnFeatures,
+        colour: [230, 140, 30],
+    },
+    // E2e
+    KindInfo {
+        name: "e2e",
+        views: Views {
+            network_input: true,
+            reconstruction: false,
+        },
+        weights_file: Some("e2e.safetensors"),
+        training: Training::EndToEnd,
+        colour: [200, 50, 60],
+    },
+    // Vae
+    KindInfo {
+        name: "vae",
+        views: Views {
+            network_input: true,
+            reconstruction: true,
+        },
+        weights_file: Some("vae_head.safetensors"),
+        training: Training::HeadOnFrozenEncoder,
+        colour: [40, 110, 200],
+    },
+];
+
+/// The β-VAE's frozen encoder, beside the head's weights or in `assets/`.
+pub const VAE_ENCODER_FILE: &str = "vae.safetensors";
 
 /// A controller could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
     /// Not a controller rivernav knows.
-    #[error("unknown controller '{0}': available: straight, ridge, e2e, vae")]
-    Unknown(String),
+    #[error("unknown controller '{name}': available: {}", ControllerKind::names().join(", "))]
+    Unknown {
+        /// What was asked for.
+        name: String,
+    },
+    /// Not one that learns (where a trained one is needed).
+    #[error("'{name}' has nothing to learn: use one of {}", ControllerKind::LEARNED.map(ControllerKind::name).join(", "))]
+    NotLearned {
+        /// The controller.
+        name: String,
+    },
     /// No weights given and none shipped.
     #[error("no weights for '{name}': {} does not exist; train them with `rivernav train {name}` or pass --weights FILE", path.display())]
     NoWeights {
@@ -37,6 +151,117 @@ pub struct Loaded {
     pub weights_sha256: Option<String>,
 }
 
+impl ControllerKind {
+    /// Every kind.
+    pub const ALL: [ControllerKind; 4] = [Self::Straight, Self::Ridge, Self::E2e, Self::Vae];
+    /// The kinds that learn, in the paper's group order (Table 2's groups 1–3).
+    pub const LEARNED: [ControllerKind; 3] = [Self::Ridge, Self::E2e, Self::Vae];
+
+    /// Its row of the registry.
+    pub const fn info(self) -> &'static KindInfo {
+        &REGISTRY[self as usize]
+    }
+
+    /// Its name, as `--controller` takes it.
+    pub const fn name(self) -> &'static str {
+        self.info().name
+    }
+
+    /// Every kind's name.
+    pub fn names() -> Vec<&'static str> {
+        Self::ALL.map(Self::name).to_vec()
+    }
+
+    /// The kind called `name`.
+    pub fn parse(name: &str) -> Result<Self, ControllerError> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| ControllerError::Unknown {
+                name: name.to_string(),
+            })
+    }
+
+    /// The kind called `name`, which must learn.
+    pub fn parse_learned(name: &str) -> Result<Self, ControllerError> {
+        let kind = Self::parse(name)?;
+        match kind.info().training {
+            Training::None => Err(ControllerError::NotLearned {
+                name: name.to_string(),
+            }),
+            _ => Ok(kind),
+        }
+    }
+
+    /// Whether it sees the camera (a flight without a recording renders only for those).
+    pub fn needs_camera(self) -> bool {
+        self != Self::Straight
+    }
+
+    /// Whether its training data keep the hand-made features of each frame.
+    pub fn needs_features(self) -> bool {
+        self.info().training == Training::RidgeOnFeatures
+    }
+
+    /// The weights file this kind flies (`straight`: none).
+    pub fn weights_file(self) -> Option<&'static str> {
+        self.info().weights_file
+    }
+
+    /// Builds the controller; `weights` overrides the shipped file (for `vae`, the MLP
+    /// head; its encoder is `vae.safetensors` beside it, else the shipped one).
+    pub fn load(self, weights: Option<&Path>) -> Result<Loaded, ControllerError> {
+        let weights_path = || -> Result<PathBuf, ControllerError> {
+            match weights {
+                Some(p) => Ok(p.to_path_buf()),
+                None => shipped(self.name(), self.weights_file().unwrap_or_default()),
+            }
+        };
+        Ok(match self {
+            Self::Straight => Loaded {
+                controller: Box::new(Straight { yaw_rate_dps: 0.0 }),
+                weights_sha256: None,
+            },
+            Self::Ridge => {
+                let file = RidgeFile::load(weights_path()?)?;
+                Loaded {
+                    weights_sha256: file.sha256.clone(),
+                    controller: Box::new(RidgeController::new(file.model)),
+                }
+            }
+            Self::E2e => {
+                let c = E2eController::load(weights_path()?)?;
+                Loaded {
+                    weights_sha256: c.model().sha256.clone(),
+                    controller: Box::new(c),
+                }
+            }
+            Self::Vae => {
+                let head = weights_path()?;
+                let beside = head.with_file_name(VAE_ENCODER_FILE);
+                let encoder = if beside.exists() {
+                    beside
+                } else {
+                    shipped(self.name(), VAE_ENCODER_FILE)?
+                };
+                let c = VaeController::load(&encoder, &head)?;
+                Loaded {
+                    weights_sha256: c.head().sha256.clone(),
+                    controller: Box::new(c),
+                }
+            }
+        })
+    }
+
+    /// Builds the controller from the weights a training wrote into `dir`.
+    pub fn load_from_dir(self, dir: &Path) -> Result<Loaded, ControllerError> {
+        match self.weights_file() {
+            Some(file) => self.load(Some(&dir.join(file))),
+            None => self.load(None),
+        }
+    }
+}
+
 /// The folder of shipped weights: `$RIVERNAV_ASSETS`, else `./assets` when it exists, else
 /// the source tree's `assets/`.
 pub fn assets_dir() -> PathBuf {
@@ -44,7 +269,7 @@ pub fn assets_dir() -> PathBuf {
         return PathBuf::from(dir);
     }
     let local = PathBuf::from("assets");
-    if local.join("vae.safetensors").exists() {
+    if local.join(VAE_ENCODER_FILE).exists() {
         return local;
     }
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
@@ -62,52 +287,20 @@ fn shipped(name: &str, file: &str) -> Result<PathBuf, ControllerError> {
     }
 }
 
-/// Builds controller `name`; `weights` overrides the shipped file (for `vae`, the MLP head;
-/// its encoder is `vae.safetensors` beside it, else the shipped one).
-pub fn load_controller(name: &str, weights: Option<&Path>) -> Result<Loaded, ControllerError> {
-    match name {
-        "straight" => Ok(Loaded {
-            controller: Box::new(Straight { yaw_rate_dps: 0.0 }),
-            weights_sha256: None,
-        }),
-        "e2e" => {
-            let path = weights
-                .map(Path::to_path_buf)
-                .map_or_else(|| shipped(name, "e2e.safetensors"), Ok)?;
-            let c = E2eController::load(&path)?;
-            let weights_sha256 = c.model().sha256.clone();
-            Ok(Loaded {
-                controller: Box::new(c),
-                weights_sha256,
-            })
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_is_found_by_its_own_name_and_unknown_names_list_them_all() {
+        for kind in ControllerKind::ALL {
+            assert_eq!(ControllerKind::parse(kind.name()).ok(), Some(kind));
         }
-        "vae" => {
-            let head = weights
-                .map(Path::to_path_buf)
-                .map_or_else(|| shipped(name, "vae_head.safetensors"), Ok)?;
-            let beside = head.with_file_name("vae.safetensors");
-            let encoder = if beside.exists() {
-                beside
-            } else {
-                shipped(name, "vae.safetensors")?
-            };
-            let c = VaeController::load(&encoder, &head)?;
-            let weights_sha256 = c.head().sha256.clone();
-            Ok(Loaded {
-                controller: Box::new(c),
-                weights_sha256,
-            })
-        }
-        "ridge" => {
-            let path = weights
-                .map(Path::to_path_buf)
-                .map_or_else(|| shipped(name, "ridge.safetensors"), Ok)?;
-            let file = RidgeFile::load(&path)?;
-            Ok(Loaded {
-                weights_sha256: file.sha256.clone(),
-                controller: Box::new(RidgeController::new(file.model)),
-            })
-        }
-        other => Err(ControllerError::Unknown(other.to_string())),
+        let err = ControllerKind::parse("nope").err().map(|e| e.to_string());
+        assert_eq!(
+            err.as_deref(),
+            Some("unknown controller 'nope': available: straight, ridge, e2e, vae")
+        );
+        assert!(ControllerKind::parse_learned("straight").is_err());
     }
 }

@@ -8,16 +8,15 @@
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Instant;
 
-use super::Heatmap;
 use super::e2e_controller::{LastFrame, clamp_command};
-use super::gradcam::{GradCam, at_input, cam_from_gradient, explained_sign};
-use super::mlp_head::{MlpHead, MlpHeadFast};
-use super::net_input;
-use super::vae::{BetaVae, VaeDecoderFast, VaeEncoderFast};
-use super::weights::{Model, WeightsError};
-use super::{Controller, Explanation, Observation, Reconstruction};
+use super::{Controller, Explanation, Reconstruction};
+use crate::nets::Heatmap;
+use crate::nets::{BetaVae, VaeDecoderFast, VaeEncoderFast};
+use crate::nets::{GradCam, at_input, cam_from_gradient, explained_sign};
+use crate::nets::{MlpHead, MlpHeadFast};
+use crate::nets::{Model, WeightsError};
+use crate::observation::Observation;
 
 /// The β-VAE + MLP controller (`vae`).
 pub struct VaeController {
@@ -88,11 +87,6 @@ impl VaeController {
         (self.vae, self.head)
     }
 
-    /// Threads for inference: 1 (default) the calling thread, 0 all cores.
-    pub fn set_threads(&mut self, threads: usize) {
-        self.encoder.set_threads(threads);
-    }
-
     /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
     pub fn grad_cam(&self) -> Option<GradCam> {
         let last = self.last.as_ref()?;
@@ -119,27 +113,25 @@ impl VaeController {
 }
 
 impl Controller for VaeController {
+    fn views(&self) -> super::Views {
+        super::ControllerKind::Vae.info().views
+    }
+
+    fn set_threads(&mut self, threads: usize) {
+        self.encoder.set_threads(threads);
+    }
+
     fn name(&self) -> &str {
-        "vae"
+        super::ControllerKind::Vae.name()
     }
 
     /// The head's yaw rate for the frame's latent mean, clamped to ±`max_yaw_rate_dps`; 0
     /// without a frame.
     fn command(&mut self, obs: &Observation<'_>) -> f32 {
         let Some(frame) = obs.frame else { return 0.0 };
-        let start = Instant::now();
-        let input = net_input::input_frame(frame);
-        let yaw_rate_dps = {
-            let mu = self.encoder.mu(&input);
-            self.head_fast.forward(mu)
-        };
-        self.last = Some(LastFrame {
-            input,
-            frame_size: (frame.width, frame.height),
-            processing_ms: start.elapsed().as_secs_f32() * 1e3,
-            yaw_rate_dps,
-        });
-        clamp_command(yaw_rate_dps, self.max_yaw_rate_dps)
+        let (encoder, head) = (&mut self.encoder, &mut self.head_fast);
+        let last = LastFrame::run(frame, |x| head.forward(encoder.mu(x)));
+        clamp_command(self.last.insert(last).yaw_rate_dps, self.max_yaw_rate_dps)
     }
 
     fn reset(&mut self) {
@@ -169,10 +161,8 @@ impl Controller for VaeController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::bench::synthetic_frames;
-    use crate::policy::gradcam::vae_grad_cam;
-    use crate::policy::mlp_head::MlpHeadConfig;
-    use crate::policy::vae::VaeConfig;
+    use crate::nets::{MlpHeadConfig, VaeConfig, WeightsError, net_input, vae_grad_cam};
+    use crate::observation::synthetic_frames;
 
     #[test]
     fn commands_clamp_and_explain_with_a_reconstruction() -> candle_core::Result<()> {
@@ -225,6 +215,27 @@ mod tests {
         assert!(c.command(&obs).abs() <= 1e-6);
         c.reset();
         assert!(c.explain().is_none());
+        Ok(())
+    }
+
+    #[test]
+    fn a_head_refuses_another_encoder() -> Result<(), Box<dyn std::error::Error>> {
+        let dir = tempfile::tempdir()?;
+        let vae_path = dir.path().join("vae.safetensors");
+        Model::<BetaVae>::new(&VaeConfig::paper(), 3)?.save(&vae_path)?;
+        let head_path = dir.path().join("head.safetensors");
+        let mut head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 4)?;
+        head.meta.training.encoder_sha256 = Some("0123".to_string());
+        head.save(&head_path)?;
+        match VaeController::load(&vae_path, &head_path) {
+            Err(e @ WeightsError::EncoderMismatch { .. }) => {
+                assert!(e.to_string().contains("head.safetensors"), "{e}");
+            }
+            other => panic!("expected an encoder mismatch, got {:?}", other.err()),
+        }
+        head.meta.training.encoder_sha256 = Some(crate::files::sha256_file(&vae_path)?);
+        head.save(&head_path)?;
+        assert!(VaeController::load(&vae_path, &head_path).is_ok());
         Ok(())
     }
 }

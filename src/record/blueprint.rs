@@ -7,6 +7,7 @@ use rerun::blueprint::{
 };
 
 use super::schema::{self, flight, flight_entity};
+use crate::policy::Views;
 
 fn map_view(ids: &[String]) -> Spatial2DView {
     let mut contents = vec![format!("/{}/**", schema::MAP)];
@@ -25,19 +26,24 @@ fn camera_view(id: &str) -> Spatial2DView {
         .with_origin(format!("/{}", flight_entity(id, schema::CAMERA)))
 }
 
-fn network_view(id: &str) -> Horizontal {
-    Horizontal::new([
-        ContainerLike::from(
+/// The camera with its attention overlay, then the controller's other views.
+fn camera_row(id: &str, views: Views) -> Horizontal {
+    let mut row = vec![ContainerLike::from(camera_view(id))];
+    if views.network_input {
+        row.push(ContainerLike::from(
             Spatial2DView::new(format!("{id}: network input 64×64"))
                 .with_origin(format!("/{}", flight_entity(id, schema::NETWORK_INPUT))),
-        ),
-        ContainerLike::from(
+        ));
+    }
+    if views.reconstruction {
+        row.push(ContainerLike::from(
             Spatial2DView::new(format!("{id}: VAE reconstruction")).with_origin(format!(
                 "/{}",
                 flight_entity(id, schema::NETWORK_RECONSTRUCTION)
             )),
-        ),
-    ])
+        ));
+    }
+    Horizontal::new(row)
 }
 
 fn yaw_view(name: String, ids: &[String]) -> TimeSeriesView {
@@ -59,15 +65,6 @@ fn events_and_meta(ids: &[String]) -> Tabs {
         )
     }));
     Tabs::new(tabs)
-}
-
-/// What a flight's recording holds beyond the map and the signals.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Views {
-    /// Camera frames (and attention overlays).
-    pub camera: bool,
-    /// The network input and the VAE reconstruction.
-    pub network: bool,
 }
 
 /// Panels tucked away and the time cursor following the data, so a file opens on the
@@ -98,24 +95,16 @@ pub fn flight_blueprint(id: &str, views: Views) -> Blueprint {
                 .with_origin(format!("/{}", flight_entity(id, schema::DISTANCE))),
         ),
     ]);
-    let mut rows = Vec::new();
-    let mut shares = Vec::new();
-    if views.camera {
-        let mut top = vec![ContainerLike::from(camera_view(id))];
-        if views.network {
-            top.push(ContainerLike::from(network_view(id)));
-        }
-        rows.push(ContainerLike::from(Horizontal::new(top)));
-        shares.push(0.35);
-    }
-    rows.push(ContainerLike::from(yaw_view(
-        "Yaw rate (deg/s): agent, pilot, executed; pilot in control".into(),
-        &ids,
-    )));
-    rows.push(ContainerLike::from(signals));
-    rows.push(ContainerLike::from(events_and_meta(&ids)));
-    shares.extend([0.25, 0.15, 0.25]);
-    let right = Vertical::new(rows).with_row_shares(shares);
+    let right = Vertical::new([
+        ContainerLike::from(camera_row(id, views)),
+        ContainerLike::from(yaw_view(
+            "Yaw rate (deg/s): agent, pilot, executed; pilot in control".into(),
+            &ids,
+        )),
+        ContainerLike::from(signals),
+        ContainerLike::from(events_and_meta(&ids)),
+    ])
+    .with_row_shares([0.35, 0.25, 0.15, 0.25]);
     finish(
         Horizontal::new([
             ContainerLike::from(map_view(&ids)),
@@ -165,17 +154,13 @@ pub fn compare_blueprint(ids: &[String]) -> Blueprint {
 }
 
 /// The layout of a replay (`replay-mcap`, no map): the camera with its attention overlay
-/// (and the network views when `network`) on top, the controller's command, then the
+/// (and the controller's other views) on top, the controller's command, then the
 /// events and metadata.
-pub fn replay_blueprint(id: &str, network: bool) -> Blueprint {
+pub fn replay_blueprint(id: &str, views: Views) -> Blueprint {
     let ids = [id.to_string()];
-    let mut top = vec![ContainerLike::from(camera_view(id))];
-    if network {
-        top.push(ContainerLike::from(network_view(id)));
-    }
     finish(
         Vertical::new([
-            ContainerLike::from(Horizontal::new(top)),
+            ContainerLike::from(camera_row(id, views)),
             ContainerLike::from(yaw_view("Controller command (deg/s)".into(), &ids)),
             ContainerLike::from(events_and_meta(&ids)),
         ])

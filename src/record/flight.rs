@@ -13,8 +13,8 @@ use super::colors;
 use super::images::ImageWriter;
 use super::map::map_xy;
 use super::schema::{self, flight_entity};
-use crate::camera::Frame;
 use crate::episode::{Event, StepRecord, Summary};
+use crate::observation::Frame;
 use crate::pilot::Control;
 use crate::policy::Explanation;
 
@@ -81,8 +81,7 @@ impl FlightRecorder {
         hfov_deg: f32,
     ) -> Result<Self, RecordError> {
         let e = |leaf| flight_entity(id, leaf);
-        let json =
-            serde_json::to_string_pretty(meta).map_err(|err| RecordError::Meta(err.to_string()))?;
+        let json = serde_json::to_string_pretty(meta)?;
         rec.log_static(
             e(schema::META),
             &TextDocument::new(format!("# Flight `{id}`\n\n```json\n{json}\n```\n"))
@@ -203,6 +202,12 @@ impl FlightRecorder {
         Ok(())
     }
 
+    /// Logs why the flight stopped early at sim time `t_s`, step `step` (the camera failed,
+    /// say), as an error in the flight's events.
+    pub fn stopped(&self, t_s: f32, step: u64, why: &str) -> Result<(), RecordError> {
+        self.log_text(t_s, step, &format!("stopped: {why}"), "ERROR")
+    }
+
     fn log_event(&self, r: &StepRecord, event: &Event) -> Result<(), RecordError> {
         let (text, level) = match event {
             Event::Takeover => ("takeover: the pilot took control".to_string(), "WARN"),
@@ -221,10 +226,13 @@ impl FlightRecorder {
             Event::Finished => ("success: reached the river's end".to_string(), "INFO"),
             Event::TimeLimit => ("time limit reached".to_string(), "WARN"),
         };
+        self.log_text(r.t_s, r.step, &text, level)
+    }
+
+    fn log_text(&self, t_s: f32, step: u64, text: &str, level: &str) -> Result<(), RecordError> {
+        self.rec.set_duration_secs(schema::TIMELINE_SIM, t_s as f64);
         self.rec
-            .set_duration_secs(schema::TIMELINE_SIM, r.t_s as f64);
-        self.rec
-            .set_time_sequence(schema::TIMELINE_STEP, r.step as i64);
+            .set_time_sequence(schema::TIMELINE_STEP, step as i64);
         self.rec.log(
             flight_entity(&self.id, schema::EVENTS),
             &TextLog::new(format!("[{}] {text}", self.id)).with_level(level),
@@ -276,8 +284,7 @@ impl FlightRecorder {
                 .with_radii([0.7])
                 .with_draw_order(5.0),
         )?;
-        let json =
-            serde_json::to_string(summary).map_err(|err| RecordError::Meta(err.to_string()))?;
+        let json = serde_json::to_string(summary)?;
         self.rec.log_static(
             flight_entity(&self.id, schema::SUMMARY),
             &TextDocument::new(json),

@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{FlightRecorder, OutputError, RecordError, RrdFile, Views, flight_blueprint, log_map};
-use crate::camera::Frame;
+use super::{FlightRecorder, RecordError, RrdFile, flight_blueprint, log_map};
 use crate::episode::Summary;
+use crate::observation::Frame;
+use crate::policy::Views;
 use crate::world::World;
 
 /// A flight being recorded into `PATH` (as `PATH.partial` until `finish`).
@@ -39,13 +40,7 @@ impl FlightFile {
         path: &Path,
         spec: &FlightFileSpec<'_, M>,
     ) -> Result<Self, RecordError> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| OutputError {
-                path: path.to_path_buf(),
-                reason: format!("creating folder '{}': {e}", dir.display()),
-            })?;
-        }
-        let file = RrdFile::create(path, flight_blueprint(spec.id, spec.views))?;
+        let file = RrdFile::create_in_new_folder(path, flight_blueprint(spec.id, spec.views))?;
         log_map(&file.stream, spec.world, spec.topdown)?;
         let recorder = FlightRecorder::new(&file.stream, spec.id, spec.meta, spec.hfov_deg)?;
         Ok(Self { file, recorder })

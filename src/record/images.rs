@@ -11,8 +11,9 @@ use rerun::{EncodedImage, RecordingStream, Transform3D};
 
 use super::RecordError;
 use super::schema::{self, flight_entity};
-use crate::camera::Frame;
-use crate::policy::{Explanation, Heatmap};
+use crate::nets::Heatmap;
+use crate::observation::Frame;
+use crate::policy::Explanation;
 
 /// JPEG quality of camera frames (1–100).
 pub const FRAME_JPEG_QUALITY: u8 = 60;
@@ -110,9 +111,7 @@ impl ImageWriter {
         match &self.tx {
             Some(tx) if tx.send(job).is_ok() => Ok(()),
             // The worker stopped early; `finish` reports why.
-            _ => Err(RecordError::Encode(
-                "the image encoder stopped early".into(),
-            )),
+            _ => Err(RecordError::EncoderStopped),
         }
     }
 
@@ -121,7 +120,7 @@ impl ImageWriter {
         drop(self.tx.take());
         match self.worker.take().map(JoinHandle::join) {
             Some(Ok(result)) => result,
-            Some(Err(_)) => Err(RecordError::Encode("the image encoder panicked".into())),
+            Some(Err(_)) => Err(RecordError::EncoderStopped),
             None => Ok(()),
         }
     }
@@ -147,18 +146,19 @@ fn lower_this_threads_priority() {
 
 /// JPEG bytes of a frame.
 pub fn jpeg(frame: &Frame) -> Result<Vec<u8>, RecordError> {
-    let too_large = || {
-        RecordError::Encode(format!(
-            "a {}×{} frame is too large for JPEG",
-            frame.width, frame.height
-        ))
+    let too_large = || RecordError::FrameTooLarge {
+        width: frame.width,
+        height: frame.height,
     };
     let width = u16::try_from(frame.width).map_err(|_| too_large())?;
     let height = u16::try_from(frame.height).map_err(|_| too_large())?;
     let mut out = Vec::with_capacity(16 * 1024);
-    jpeg_encoder::Encoder::new(&mut out, FRAME_JPEG_QUALITY)
-        .encode(&frame.rgb, width, height, jpeg_encoder::ColorType::Rgb)
-        .map_err(|e| RecordError::Encode(format!("a frame: {e}")))?;
+    jpeg_encoder::Encoder::new(&mut out, FRAME_JPEG_QUALITY).encode(
+        &frame.rgb,
+        width,
+        height,
+        jpeg_encoder::ColorType::Rgb,
+    )?;
     Ok(out)
 }
 
@@ -174,9 +174,12 @@ pub fn heatmap_png(h: &Heatmap) -> Result<Vec<u8>, RecordError> {
         })
         .collect();
     let mut out = Vec::new();
-    PngEncoder::new(&mut out)
-        .write_image(&rgba, h.width, h.height, image::ExtendedColorType::Rgba8)
-        .map_err(|e| RecordError::Encode(format!("a heatmap: {e}")))?;
+    PngEncoder::new(&mut out).write_image(
+        &rgba,
+        h.width,
+        h.height,
+        image::ExtendedColorType::Rgba8,
+    )?;
     Ok(out)
 }
 

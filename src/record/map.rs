@@ -7,7 +7,7 @@ use rerun::{
 
 use super::colors::{self, srgb};
 use super::schema;
-use crate::camera::Frame;
+use crate::observation::Frame;
 use crate::world::{Species, World};
 
 /// A world point in map-image coordinates (x east, y south).

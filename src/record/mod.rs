@@ -4,7 +4,6 @@
 mod blueprint;
 mod colors;
 mod compare;
-mod file;
 mod flight;
 mod flight_file;
 mod images;
@@ -12,10 +11,8 @@ mod map;
 mod replay;
 pub mod schema;
 
-pub use blueprint::replay_blueprint;
-pub use blueprint::{Views, compare_blueprint, flight_blueprint, hotspots_blueprint};
+pub use blueprint::{compare_blueprint, flight_blueprint, hotspots_blueprint, replay_blueprint};
 pub use compare::{log_summary_table, summary_table};
-pub use file::{OutputError, PendingFile, partial_path, write_atomically};
 pub use flight::FlightRecorder;
 pub use flight_file::{FlightFile, FlightFileSpec};
 pub use images::{ImageWriter, heatmap_png, jpeg};
@@ -26,31 +23,48 @@ use std::path::{Path, PathBuf};
 
 use rerun::RecordingStream;
 
+use crate::files::{FileError, PendingFile};
+
 /// A recording could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
-    /// The output path is unusable.
+    /// The output file could not be written.
     #[error(transparent)]
-    Output(#[from] OutputError),
+    File(#[from] FileError),
     /// The rerun stream failed.
     #[error("recording stream: {0}")]
     Stream(#[from] rerun::RecordingStreamError),
     /// Data could not be serialised.
     #[error("recording data: {0}")]
     Serialize(#[from] rerun::SerializationError),
-    /// An image could not be encoded.
-    #[error("encoding images: {0}")]
-    Encode(String),
+    /// A camera frame could not be encoded as JPEG.
+    #[error("encoding a frame as JPEG")]
+    Jpeg(#[from] jpeg_encoder::EncodingError),
+    /// A frame is larger than JPEG allows (65,535 pixels a side).
+    #[error("a {width}×{height} frame is too large for JPEG")]
+    FrameTooLarge {
+        /// Width, pixels.
+        width: u32,
+        /// Height, pixels.
+        height: u32,
+    },
+    /// An image could not be encoded as PNG.
+    #[error("encoding an image as PNG")]
+    Png(#[from] image::ImageError),
+    /// The image worker stopped before the flight ended (it panicked).
+    #[error("the image encoder stopped early")]
+    EncoderStopped,
     /// Metadata could not be serialised.
-    #[error("recording metadata: {0}")]
-    Meta(String),
+    #[error("recording metadata")]
+    Meta(#[from] serde_json::Error),
     /// The stream could not be flushed to disk.
-    #[error("flushing '{}': {reason}", path.display())]
+    #[error("flushing '{}'", path.display())]
     Flush {
         /// The file.
         path: PathBuf,
         /// Why.
-        reason: String,
+        #[source]
+        source: rerun::sink::SinkFlushError,
     },
 }
 
@@ -62,20 +76,35 @@ pub struct RrdFile {
 }
 
 impl RrdFile {
-    /// Creates `path` (as `path.partial` until finished) with a layout.
+    /// Creates `path` (as `path.partial` until finished) with a layout; its folder must exist.
     pub fn create(
         path: &Path,
         blueprint: rerun::blueprint::Blueprint,
     ) -> Result<Self, RecordError> {
-        let file = PendingFile::create(path)?;
+        Self::open(PendingFile::create(path)?, blueprint)
+    }
+
+    /// Like `create`, making the file's missing folders first.
+    pub fn create_in_new_folder(
+        path: &Path,
+        blueprint: rerun::blueprint::Blueprint,
+    ) -> Result<Self, RecordError> {
+        Self::open(PendingFile::create_in_new_folder(path)?, blueprint)
+    }
+
+    fn open(
+        file: PendingFile,
+        blueprint: rerun::blueprint::Blueprint,
+    ) -> Result<Self, RecordError> {
+        let path = file.path().to_path_buf();
         let stream = rerun::RecordingStreamBuilder::new(schema::APP_ID)
             .with_blueprint(blueprint)
             .save(file.partial_path())?;
         // Write the layout first, so that a viewer opening the file (or a cut copy of it)
         // lays it out from the first frame.
         stream.flush_blocking().map_err(|e| RecordError::Flush {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
+            path: path.clone(),
+            source: e,
         })?;
         Ok(Self { stream, file })
     }
@@ -86,7 +115,7 @@ impl RrdFile {
             .flush_blocking()
             .map_err(|e| RecordError::Flush {
                 path: self.file.path().to_path_buf(),
-                reason: e.to_string(),
+                source: e,
             })?;
         drop(self.stream);
         Ok(self.file.commit()?)

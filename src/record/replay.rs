@@ -10,7 +10,7 @@ use super::RecordError;
 use super::colors;
 use super::images::ImageWriter;
 use super::schema::{self, flight_entity};
-use crate::camera::Frame;
+use crate::observation::Frame;
 use crate::policy::Explanation;
 
 /// Records one replay into an open recording.
@@ -28,8 +28,7 @@ impl<'r> ReplayRecorder<'r> {
         id: &str,
         meta: &impl Serialize,
     ) -> Result<Self, RecordError> {
-        let json =
-            serde_json::to_string_pretty(meta).map_err(|err| RecordError::Meta(err.to_string()))?;
+        let json = serde_json::to_string_pretty(meta)?;
         rec.log_static(
             flight_entity(id, schema::META),
             &TextDocument::new(format!("# Replay `{id}`\n\n```json\n{json}\n```\n"))
@@ -85,8 +84,7 @@ impl<'r> ReplayRecorder<'r> {
     /// Waits for the images to be written and logs the replay's outcome (JSON, static).
     pub fn finish(self, summary: &impl Serialize) -> Result<(), RecordError> {
         self.images.finish()?;
-        let json =
-            serde_json::to_string(summary).map_err(|err| RecordError::Meta(err.to_string()))?;
+        let json = serde_json::to_string(summary)?;
         self.rec.log_static(
             flight_entity(&self.id, schema::SUMMARY),
             &TextDocument::new(json),

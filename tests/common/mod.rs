@@ -2,9 +2,10 @@
 #![allow(dead_code)]
 
 use nalgebra::Vector3;
-use rivernav::episode::{Episode, EpisodeConfig, Start, Summary};
+use rivernav::episode::{EpisodeConfig, Start, StepRecord, Summary};
 use rivernav::pilot::{Pilot, PilotProfile};
 use rivernav::policy::Straight;
+use rivernav::runner::{FlightRun, HookError, StepHook, StepView};
 use rivernav::world::{
     Difficulty, MapSpec, River, Species, Terrain, Theme, Tree, Vegetation, World, WorldParams,
 };
@@ -47,21 +48,41 @@ pub fn fly_straight(
     world: &World,
     pilot: Option<PilotProfile>,
     config: EpisodeConfig,
-) -> (Summary, Vec<rivernav::episode::StepRecord>) {
-    let mut e = Episode::new(world, config).with_agent(Box::new(Straight { yaw_rate_dps: 0.0 }));
-    if let Some(p) = pilot {
-        e = e.with_pilot(Pilot::new(p, 0));
-    }
+) -> (Summary, Vec<StepRecord>) {
     let mut records = Vec::new();
-    let summary = e.run(|r, _| records.push(r.clone()));
+    let mut keep = keep_records(&mut records);
+    let mut run = FlightRun::new(world, "test", config)
+        .agent(Box::new(Straight { yaw_rate_dps: 0.0 }))
+        .hook(&mut keep);
+    if let Some(p) = pilot {
+        run = run.pilot(Pilot::new(p, 0));
+    }
+    let summary = run.run().expect("a flight without a camera").summary;
     (summary, records)
 }
 
 /// Flies `world` with the pilot alone.
 pub fn fly_pilot(world: &World, pilot: PilotProfile, config: EpisodeConfig) -> Summary {
-    Episode::new(world, config)
-        .with_pilot(Pilot::new(pilot, 0))
-        .run(|_, _| {})
+    FlightRun::new(world, "test", config)
+        .pilot(Pilot::new(pilot, 0))
+        .run()
+        .expect("a flight without a camera")
+        .summary
+}
+
+/// A hook that keeps every step's record.
+pub struct KeepRecords<'r>(pub &'r mut Vec<StepRecord>);
+
+impl StepHook for KeepRecords<'_> {
+    fn after_step(&mut self, s: &StepView<'_>) -> Result<(), HookError> {
+        self.0.push(s.record.clone());
+        Ok(())
+    }
+}
+
+/// A hook that keeps every step's record in `records`.
+pub fn keep_records(records: &mut Vec<StepRecord>) -> KeepRecords<'_> {
+    KeepRecords(records)
 }
 
 /// The default configuration, starting at the river's start.

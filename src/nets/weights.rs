@@ -17,8 +17,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
+use crate::files::{FileError, sha256_file, sha256_hex, write_atomically, write_atomically_with};
 use crate::flight::gaussian;
 
 /// A network that can be built from its configuration and stored in a weights file.
@@ -106,6 +106,9 @@ pub enum WeightsError {
         /// The file.
         path: PathBuf,
     },
+    /// A weights file could not be written (or checksummed).
+    #[error(transparent)]
+    File(#[from] FileError),
     /// A file could not be read or written.
     #[error("{}: {source}", path.display())]
     Io {
@@ -280,12 +283,7 @@ impl<N: Network> Model<N> {
                 found: sidecar.meta.input_normalisation,
             });
         }
-        let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| {
-            WeightsError::Corrupt {
-                path: path.to_path_buf(),
-                reason: e.to_string(),
-            }
-        })?;
+        let tensors = read_tensors(path, &bytes)?;
         let candle_err = |source| WeightsError::Candle {
             path: path.to_path_buf(),
             source,
@@ -293,27 +291,7 @@ impl<N: Network> Model<N> {
         let mut model = Self::new(&sidecar.config, 0).map_err(candle_err)?;
         let vars = sorted_vars(&model.varmap).map_err(candle_err)?;
         for (name, var) in &vars {
-            let tensor = tensors
-                .get(name)
-                .ok_or_else(|| WeightsError::MissingTensor {
-                    path: path.to_path_buf(),
-                    tensor: name.clone(),
-                })?;
-            if tensor.dtype() != DType::F32 {
-                return Err(WeightsError::WrongDtype {
-                    path: path.to_path_buf(),
-                    tensor: name.clone(),
-                    found: tensor.dtype(),
-                });
-            }
-            if tensor.dims() != var.dims() {
-                return Err(WeightsError::WrongShape {
-                    path: path.to_path_buf(),
-                    tensor: name.clone(),
-                    expected: var.dims().to_vec(),
-                    found: tensor.dims().to_vec(),
-                });
-            }
+            let tensor = checked_tensor(&tensors, path, name, var.dims())?;
             var.set(tensor).map_err(candle_err)?;
         }
         let mut extra: Vec<&String> = tensors.keys().filter(|k| !vars.contains_key(*k)).collect();
@@ -335,13 +313,6 @@ impl<N: Network> Model<N> {
     /// `sha256`.
     pub fn save(&mut self, path: impl AsRef<Path>) -> Result<String, WeightsError> {
         let path = path.as_ref();
-        let partial = partial_path(path);
-        self.varmap
-            .save(&partial)
-            .map_err(|source| WeightsError::Candle {
-                path: path.to_path_buf(),
-                source,
-            })?;
         let meta = ModelMeta {
             input_normalisation: N::input_normalisation(&self.config),
             rivernav_version: crate::VERSION.to_string(),
@@ -356,59 +327,67 @@ impl<N: Network> Model<N> {
             path: sidecar_path(path),
             reason: e.to_string(),
         })?;
-        let meta_path = sidecar_path(path);
-        let meta_partial = partial_path(&meta_path);
-        write(&meta_partial, json.as_bytes())?;
-        rename(&meta_partial, &meta_path)?;
-        rename(&partial, path)?;
+        // The sidecar first: a weights file under its name always has its metadata.
+        write_atomically(&sidecar_path(path), json.as_bytes())?;
+        write_atomically_with(path, |partial| {
+            self.varmap
+                .save(partial)
+                .map_err(|source| WeightsError::Candle {
+                    path: path.to_path_buf(),
+                    source,
+                })
+        })?;
         let sha = sha256_file(path)?;
         self.sha256 = Some(sha.clone());
         Ok(sha)
     }
 }
 
+/// The tensors of the safetensors file `path`, read as `bytes`.
+pub(crate) fn read_tensors(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<std::collections::HashMap<String, Tensor>, WeightsError> {
+    candle_core::safetensors::load_buffer(bytes, &Device::Cpu).map_err(|e| WeightsError::Corrupt {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
+/// Tensor `name` of the file `path`, which must be there, f32 and of shape `dims`.
+pub(crate) fn checked_tensor<'t>(
+    tensors: &'t std::collections::HashMap<String, Tensor>,
+    path: &Path,
+    name: &str,
+    dims: &[usize],
+) -> Result<&'t Tensor, WeightsError> {
+    let tensor = tensors
+        .get(name)
+        .ok_or_else(|| WeightsError::MissingTensor {
+            path: path.to_path_buf(),
+            tensor: name.to_string(),
+        })?;
+    if tensor.dtype() != DType::F32 {
+        return Err(WeightsError::WrongDtype {
+            path: path.to_path_buf(),
+            tensor: name.to_string(),
+            found: tensor.dtype(),
+        });
+    }
+    if tensor.dims() != dims {
+        return Err(WeightsError::WrongShape {
+            path: path.to_path_buf(),
+            tensor: name.to_string(),
+            expected: dims.to_vec(),
+            found: tensor.dims().to_vec(),
+        });
+    }
+    Ok(tensor)
+}
+
 /// The metadata sidecar of a weights file: `FILE.safetensors` → `FILE.json`.
 pub fn sidecar_path(weights: &Path) -> PathBuf {
     weights.with_extension("json")
-}
-
-/// SHA-256 of a file, lower-case hex (for recordings: which weights flew).
-pub fn sha256_file(path: impl AsRef<Path>) -> Result<String, WeightsError> {
-    let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|source| WeightsError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    Ok(sha256_hex(&bytes))
-}
-
-/// SHA-256 of `bytes`, lower-case hex.
-fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
-
-/// `path` with `.partial` appended.
-fn partial_path(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
-}
-
-fn write(path: &Path, bytes: &[u8]) -> Result<(), WeightsError> {
-    std::fs::write(path, bytes).map_err(|source| WeightsError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-fn rename(from: &Path, to: &Path) -> Result<(), WeightsError> {
-    std::fs::rename(from, to).map_err(|source| WeightsError::Io {
-        path: to.to_path_buf(),
-        source,
-    })
 }
 
 /// Reads and checks a metadata sidecar: present, JSON, of `architecture`, complete.
@@ -554,13 +533,12 @@ mod tests {
     use std::collections::HashMap;
 
     use super::*;
-    use crate::policy::mlp_head::{MlpHead, MlpHeadConfig};
-    use crate::policy::net_input::testing::blob_dataset;
-    use crate::policy::net_input::{self};
-    use crate::policy::resnet8::{ResNet8, ResNet8Config};
-    use crate::policy::train::{TrainConfig, train_e2e};
-    use crate::policy::vae::{BetaVae, VaeConfig};
-    use crate::policy::vae_controller::VaeController;
+    use crate::nets::mlp_head::{MlpHead, MlpHeadConfig};
+    use crate::nets::net_input::testing::blob_dataset;
+    use crate::nets::net_input::{self};
+    use crate::nets::resnet8::{ResNet8, ResNet8Config};
+    use crate::nets::train::{TrainConfig, train_e2e};
+    use crate::nets::vae::{BetaVae, VaeConfig};
 
     type Test = Result<(), Box<dyn std::error::Error>>;
 
@@ -761,27 +739,6 @@ mod tests {
         })?;
         let e = load_err(&path);
         assert!(matches!(&e, WeightsError::WrongDtype { tensor, .. } if tensor == "out.bias"));
-        Ok(())
-    }
-
-    #[test]
-    fn a_head_refuses_another_encoder() -> Test {
-        let dir = tempfile::tempdir()?;
-        let vae_path = dir.path().join("vae.safetensors");
-        Model::<BetaVae>::new(&VaeConfig::paper(), 3)?.save(&vae_path)?;
-        let head_path = dir.path().join("head.safetensors");
-        let mut head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 4)?;
-        head.meta.training.encoder_sha256 = Some("0123".to_string());
-        head.save(&head_path)?;
-        match VaeController::load(&vae_path, &head_path) {
-            Err(e @ WeightsError::EncoderMismatch { .. }) => {
-                assert!(e.to_string().contains("head.safetensors"), "{e}");
-            }
-            other => panic!("expected an encoder mismatch, got {:?}", other.err()),
-        }
-        head.meta.training.encoder_sha256 = Some(sha256_file(&vae_path)?);
-        head.save(&head_path)?;
-        assert!(VaeController::load(&vae_path, &head_path).is_ok());
         Ok(())
     }
 }

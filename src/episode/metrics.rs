@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::episode::{Event, StepRecord};
+use super::{Event, StepRecord};
 use crate::pilot::Control;
 
 /// A flight's metrics.

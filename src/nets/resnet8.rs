@@ -20,11 +20,11 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use super::Heatmap;
-use super::fast::{self, ChannelAffine, PackedConv, PackedLinear, Scratch};
-use super::gradcam::{cam_from_gradient, explained_sign};
+use super::cam::{cam_from_gradient, explained_sign};
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
+use super::packed::{self, ChannelAffine, PackedConv, PackedLinear, Scratch};
 use super::weights::{Network, regression_output};
-use crate::camera::Frame;
+use crate::observation::Frame;
 
 /// The architecture's sizes.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -292,7 +292,7 @@ impl ResNet8Fast {
 
     /// The yaw rate for one 64×64 image (`net_input::input_frame`), deg/s.
     pub fn forward(&mut self, image: &Frame) -> f32 {
-        let par = fast::parallelism(self.threads);
+        let par = packed::parallelism(self.threads);
         let s = &mut self.scratch;
         s.input.resize(INPUT_PX * INPUT_PX * 3, 0.0);
         net_input::write_hwc(image, &mut s.input);
@@ -300,7 +300,7 @@ impl ResNet8Fast {
         self.stem
             .run(&s.input, hw, &mut s.col, &mut s.a, false, par);
         hw = self.stem.out_size(hw.0, hw.1);
-        fast::max_pool2(&s.a, (hw.0, hw.1, self.stem.c_out()), &mut s.b);
+        packed::max_pool2(&s.a, (hw.0, hw.1, self.stem.c_out()), &mut s.b);
         hw = (hw.0 / 2, hw.1 / 2);
         let t = &mut self.trace;
         for (i, block) in self.blocks.iter().enumerate() {
@@ -368,7 +368,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-    use crate::policy::weights::Model;
+    use crate::nets::weights::Model;
 
     #[test]
     fn shapes_and_fast_path_agree() -> Result<()> {
@@ -394,7 +394,7 @@ mod tests {
             );
             // The packed Grad-CAM is the autograd one (and empty before any frame).
             assert!(model.net.pack()?.grad_cam().values.is_empty());
-            let want = crate::policy::gradcam::resnet8_grad_cam(&model.net, frame, (320, 240))?;
+            let want = crate::nets::gradcam::resnet8_grad_cam(&model.net, frame, (320, 240))?;
             for (a, b) in fast.grad_cam().values.iter().zip(&want.coarse.values) {
                 assert!((a - b).abs() < 1e-3, "Grad-CAM {a} vs {b}");
             }

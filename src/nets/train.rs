@@ -19,8 +19,8 @@ use super::net_input;
 use super::resnet8::ResNet8;
 use super::vae::BetaVae;
 use super::weights::{EpochLoss, Model, Network};
-use crate::camera::Frame;
 use crate::flight::gaussian;
+use crate::observation::Frame;
 
 /// Settings of one training run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -373,10 +373,10 @@ fn index_tensor(idx: &[usize]) -> candle_core::Result<Tensor> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::mlp_head::MlpHeadConfig;
-    use crate::policy::net_input::testing::blob_dataset;
-    use crate::policy::resnet8::ResNet8Config;
-    use crate::policy::vae::VaeConfig;
+    use crate::nets::mlp_head::MlpHeadConfig;
+    use crate::nets::net_input::testing::blob_dataset;
+    use crate::nets::resnet8::ResNet8Config;
+    use crate::nets::vae::VaeConfig;
 
     fn one_batch(epochs: usize) -> TrainConfig {
         TrainConfig {

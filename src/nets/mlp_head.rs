@@ -9,7 +9,7 @@ use candle_core::{Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
-use super::fast::{self, PackedLinear};
+use super::packed::{self, PackedLinear};
 use super::weights::{Network, regression_output};
 
 /// The head's sizes.
@@ -117,7 +117,7 @@ pub struct MlpHeadFast {
 impl MlpHeadFast {
     /// The yaw rate for one latent mean, deg/s.
     pub fn forward(&mut self, z: &[f32]) -> f32 {
-        let par = fast::parallelism(1);
+        let par = packed::parallelism(1);
         self.fc1.run(z, &mut self.a1, par);
         self.fc2.run(&self.a1, &mut self.a2, par);
         self.out.run(&self.a2, &mut self.y, par);
@@ -137,7 +137,7 @@ mod tests {
     use candle_core::Device;
 
     use super::*;
-    use crate::policy::weights::Model;
+    use crate::nets::weights::Model;
 
     #[test]
     fn shapes_and_fast_path_agree() -> Result<()> {

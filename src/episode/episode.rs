@@ -2,147 +2,16 @@
 //! rule) → act (flight dynamics) → check (failures) → emit a `StepRecord`. No I/O.
 
 use nalgebra::Vector3;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
-use crate::camera::{Frame, Sensor};
-use crate::failure::{Failure, FailureRules, Verdict, check};
+use super::{EpisodeConfig, Event, OnFailure, StepRecord, Summary};
+use crate::failure::{Verdict, check};
 use crate::flight::{FlightParams, FlightState, integrate};
+use crate::observation::{Frame, Observation, Sensor, SensorError};
 use crate::pilot::{Control, Pilot, Supervision, Transition, unsafe_command};
-use crate::policy::{Controller, Explanation, Observation};
+use crate::policy::{Controller, Explanation};
 use crate::world::{RiverCoord, World};
-
-/// Where a flight starts.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Start {
-    /// At the river's start (2 m downstream of it), in the corridor's middle.
-    RiverStart,
-    /// At a seeded random point in the first 70 % of the river.
-    Random,
-    /// At a given progress along the river, m.
-    At(f32),
-}
-
-/// What happens after a failure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum OnFailure {
-    /// The flight ends.
-    Stop,
-    /// The UAV is put back in the corridor 1 m further on, and the flight goes on.
-    Respawn,
-}
-
-/// Everything an episode needs besides the world and who flies.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpisodeConfig {
-    /// Flight parameters.
-    pub flight: FlightParams,
-    /// Failure rules.
-    pub rules: FailureRules,
-    /// Start position.
-    pub start: Start,
-    /// Seed of altitude noise, random starts and pilot noise.
-    pub seed: u64,
-    /// Time limit, s (default: three times the river's length at the set speed).
-    pub max_time_s: Option<f32>,
-    /// After a failure (default: stop).
-    pub on_failure: OnFailure,
-    /// Whether each step measures the clearance to the nearest obstacle for its record
-    /// (default: true; the simulation itself does not need it).
-    pub measure_clearance: bool,
-}
-
-impl Default for EpisodeConfig {
-    fn default() -> Self {
-        Self {
-            flight: FlightParams::default(),
-            rules: FailureRules::default(),
-            start: Start::RiverStart,
-            seed: 0,
-            max_time_s: None,
-            on_failure: OnFailure::Stop,
-            measure_clearance: true,
-        }
-    }
-}
-
-/// Something that happened during a step.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "event", rename_all = "snake_case")]
-pub enum Event {
-    /// The pilot took control from the agent.
-    Takeover,
-    /// The pilot gave control back.
-    Handback,
-    /// The UAV failed.
-    Failure(Failure),
-    /// The UAV was put back after a failure.
-    Respawn,
-    /// The UAV reached the river's end.
-    Finished,
-    /// The time limit ran out.
-    TimeLimit,
-}
-
-/// One control step, as observed: the pose the decision was made from, the commands, and
-/// what happened until the next step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StepRecord {
-    /// Step index from 0.
-    pub step: u64,
-    /// Sim time at the observation, s.
-    pub t_s: f32,
-    /// Position at the observation, world frame, m.
-    pub position: [f32; 3],
-    /// Heading, degrees (0 = +x, counter-clockwise).
-    pub heading_deg: f32,
-    /// Actual yaw rate, deg/s.
-    pub yaw_rate_dps: f32,
-    /// The agent's command, deg/s (none without an agent).
-    pub agent_dps: Option<f32>,
-    /// The pilot's command, deg/s (none without a pilot).
-    pub pilot_dps: Option<f32>,
-    /// The command flown, deg/s.
-    pub executed_dps: f32,
-    /// Who flew this step.
-    pub control: Control,
-    /// Path length flown, m.
-    pub distance_m: f32,
-    /// Progress along the river, m.
-    pub progress_m: f32,
-    /// Lateral offset from the centerline, m (left positive).
-    pub lateral_m: f32,
-    /// Distance to the nearest obstacle surface (capped at 5 m; NaN when not measured), m.
-    pub clearance_m: f32,
-    /// Events during this step.
-    pub events: Vec<Event>,
-}
-
-/// A flight's outcome.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Summary {
-    /// Control steps flown.
-    pub steps: u64,
-    /// Sim time, s.
-    pub sim_time_s: f32,
-    /// Path length flown, m.
-    pub distance_m: f32,
-    /// Progress along the river at the end, m.
-    pub progress_m: f32,
-    /// Whether the river's end was reached.
-    pub finished: bool,
-    /// Failures, in order.
-    pub failures: Vec<Failure>,
-    /// Number of takeovers.
-    pub interventions: u32,
-    /// Time under pilot control, s.
-    pub pilot_time_s: f32,
-    /// Path length flown before the first failure (all of it if none), m.
-    pub distance_before_first_failure_m: f32,
-}
 
 /// Clearance queries look this far, m.
 pub const CLEARANCE_REACH_M: f32 = 5.0;
@@ -166,17 +35,15 @@ pub struct Episode<'a> {
     reset_agent: bool,
     summary: Summary,
     done: bool,
+    /// Why the sensor gave a blank frame, which ended the flight.
+    sensor_error: Option<SensorError>,
 }
 
 impl<'a> Episode<'a> {
     /// A flight over `world` that nobody flies yet (add an agent, a pilot, or both).
     pub fn new(world: &'a World, config: EpisodeConfig) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-        let s = match config.start {
-            Start::RiverStart => 2.0,
-            Start::Random => rng.random_range(5.0..world.river.length_m * 0.7),
-            Start::At(s) => s.clamp(0.0, world.river.length_m),
-        };
+        let s = config.start.progress_m(world.river.length_m, &mut rng);
         let state = spawn_state(world, s, &config.flight);
         let coord = world.river.project_near(state.position.xy(), s);
         Self {
@@ -203,6 +70,7 @@ impl<'a> Episode<'a> {
                 distance_before_first_failure_m: 0.0,
             },
             done: false,
+            sensor_error: None,
             config,
         }
     }
@@ -263,8 +131,20 @@ impl<'a> Episode<'a> {
         &self.summary
     }
 
+    /// The sensor's error that ended the flight, once.
+    pub fn take_sensor_error(&mut self) -> Option<SensorError> {
+        self.sensor_error.take()
+    }
+
     /// Runs one control step; `None` once the flight has ended.
     pub fn step(&mut self) -> Option<StepRecord> {
+        self.step_with(0.0)
+    }
+
+    /// Runs one control step with `extra_dps` added to the command flown (a perturbation:
+    /// the commands recorded for agent and pilot stay as they decided); `None` once the
+    /// flight has ended, also when the sensor failed to give a frame (`take_sensor_error`).
+    pub fn step_with(&mut self, extra_dps: f32) -> Option<StepRecord> {
         if self.done {
             return None;
         }
@@ -281,6 +161,11 @@ impl<'a> Episode<'a> {
         }
         // Observe.
         self.frame = self.sensor.as_mut().map(|s| s.observe(world, &observed));
+        if let Some(e) = self.sensor.as_mut().and_then(|s| s.take_error()) {
+            self.sensor_error = Some(e);
+            self.done = true;
+            return None;
+        }
         // Decide.
         let obs = Observation {
             t_s: observed.t_s,
@@ -321,11 +206,16 @@ impl<'a> Episode<'a> {
             (Some(_), None) => Control::Agent,
             (None, _) => Control::Pilot,
         };
-        let executed_dps = match control {
+        let decided_dps = match control {
             Control::Agent => agent_dps,
             Control::Pilot => pilot_dps,
         }
         .unwrap_or(0.0);
+        let executed_dps = if extra_dps == 0.0 {
+            decided_dps
+        } else {
+            flight.clamp_command(decided_dps + extra_dps)
+        };
 
         // Act and check, at every integration substep.
         let sub_dt = dt / flight.substeps as f32;
@@ -415,14 +305,6 @@ impl<'a> Episode<'a> {
         })
     }
 
-    /// Runs to the end, handing each record to `on_step`; returns the outcome.
-    pub fn run(mut self, mut on_step: impl FnMut(&StepRecord, Option<&Frame>)) -> Summary {
-        while let Some(record) = self.step() {
-            on_step(&record, self.frame.as_ref());
-        }
-        self.summary
-    }
-
     /// Puts the UAV back in the corridor at the first clear spot from `s_m` on.
     fn respawn(&mut self, s_m: f32) {
         let (world, flight) = (self.world, &self.config.flight);
@@ -462,23 +344,4 @@ pub fn spawn_state(world: &World, s_m: f32, flight: &FlightParams) -> FlightStat
         r.heading_at(s_m),
         s_m,
     )
-}
-
-/// Everything needed to re-simulate a flight exactly (written into recordings).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct FlightMeta {
-    /// rivernav version that flew it.
-    pub rivernav_version: String,
-    /// Map as given (catalogue name or spec).
-    pub map: String,
-    /// Full map spec (difficulty, theme, light, length, seed).
-    pub map_spec: crate::world::MapSpec,
-    /// Episode configuration (flight parameters, rules, start, seed).
-    pub config: EpisodeConfig,
-    /// Controller name, if an agent flew.
-    pub controller: Option<String>,
-    /// SHA-256 of the controller's weights file, if it has one.
-    pub weights_sha256: Option<String>,
-    /// Pilot profile, if a pilot flew or watched.
-    pub pilot: Option<crate::pilot::PilotProfile>,
 }

@@ -4,7 +4,9 @@
 
 use candle_core::{Device, Result, Tensor};
 
-use crate::camera::{Frame, NETWORK_INPUT_PX, network_input};
+use crate::camera::{NETWORK_INPUT_PX, network_input};
+
+use crate::observation::Frame;
 
 /// Side of the networks' square input, pixels.
 pub const INPUT_PX: usize = NETWORK_INPUT_PX as usize;
@@ -103,7 +105,7 @@ pub(crate) mod testing {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    use crate::camera::Frame;
+    use crate::observation::Frame;
 
     /// A 64×64 image: a dim green-grey background with faint fixed speckle, and a bright red
     /// disc of radius 7 centred at (`cx`, `cy`) pixels.

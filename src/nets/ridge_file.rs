@@ -5,14 +5,15 @@
 //! Loading checks all of it and names the file (and the tensor) at fault.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use candle_core::{DType, Device, Tensor};
+use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
-use super::features::FEATURES_PER_FRAME;
 use super::ridge::{LambdaScore, RidgeModel};
-use super::weights::{TrainingData, WeightsError, sha256_file, sidecar_path};
+use super::weights::{TrainingData, WeightsError, checked_tensor, read_tensors, sidecar_path};
+use crate::features::FEATURES_PER_FRAME;
+use crate::files::{sha256_file, write_atomically, write_atomically_with};
 
 /// The architecture name in a ridge sidecar.
 pub const RIDGE_ARCHITECTURE: &str = "ridge";
@@ -94,8 +95,6 @@ impl RidgeFile {
         .map(|(k, t)| Ok((k.to_string(), t?)))
         .collect::<candle_core::Result<_>>()
         .map_err(candle)?;
-        let partial = with_suffix(path, ".partial");
-        candle_core::safetensors::save(&tensors, &partial).map_err(candle)?;
         let meta_path = sidecar_path(path);
         let meta = RidgeMeta {
             architecture: RIDGE_ARCHITECTURE.to_string(),
@@ -108,14 +107,11 @@ impl RidgeFile {
                 path: meta_path.clone(),
                 reason: e.to_string(),
             })?;
-        let io = |p: &Path| {
-            let p = p.to_path_buf();
-            move |source| WeightsError::Io { path: p, source }
-        };
-        let meta_partial = with_suffix(&meta_path, ".partial");
-        std::fs::write(&meta_partial, json).map_err(io(&meta_partial))?;
-        std::fs::rename(&meta_partial, &meta_path).map_err(io(&meta_path))?;
-        std::fs::rename(&partial, path).map_err(io(path))?;
+        // The sidecar first: a weights file under its name always has its metadata.
+        write_atomically(&meta_path, json.as_bytes())?;
+        write_atomically_with(path, |partial| {
+            candle_core::safetensors::save(&tensors, partial).map_err(candle)
+        })?;
         let sha = sha256_file(path)?;
         self.meta = meta;
         self.sha256 = Some(sha.clone());
@@ -137,34 +133,9 @@ impl RidgeFile {
             },
         })?;
         let meta = read_meta(path, &meta_path)?;
-        let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| {
-            WeightsError::Corrupt {
-                path: path.to_path_buf(),
-                reason: e.to_string(),
-            }
-        })?;
+        let tensors = read_tensors(path, &bytes)?;
         let get = |name: &str, len: usize| -> Result<Vec<f32>, WeightsError> {
-            let t = tensors
-                .get(name)
-                .ok_or_else(|| WeightsError::MissingTensor {
-                    path: path.to_path_buf(),
-                    tensor: name.to_string(),
-                })?;
-            if t.dtype() != DType::F32 {
-                return Err(WeightsError::WrongDtype {
-                    path: path.to_path_buf(),
-                    tensor: name.to_string(),
-                    found: t.dtype(),
-                });
-            }
-            if t.dims() != [len] {
-                return Err(WeightsError::WrongShape {
-                    path: path.to_path_buf(),
-                    tensor: name.to_string(),
-                    expected: vec![len],
-                    found: t.dims().to_vec(),
-                });
-            }
+            let t = checked_tensor(&tensors, path, name, &[len])?;
             t.to_vec1::<f32>().map_err(|source| WeightsError::Candle {
                 path: path.to_path_buf(),
                 source,
@@ -231,13 +202,6 @@ fn read_meta(weights: &Path, meta_path: &Path) -> Result<RidgeMeta, WeightsError
         });
     }
     Ok(meta)
-}
-
-/// `path` with `suffix` appended to its name.
-fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(suffix);
-    PathBuf::from(s)
 }
 
 #[cfg(test)]

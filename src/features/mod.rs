@@ -17,7 +17,6 @@
 //! (`feature_index`). Angles are counter-clockwise from the image's +x axis with y up, and
 //! the Hough angle and the orientation bin of the same `k` answer to the same lines.
 
-mod bench;
 mod extractor;
 mod flow;
 mod grid;
@@ -27,7 +26,6 @@ mod layout;
 mod plane;
 mod structure_tensor;
 
-pub use bench::bench_frame_ms;
 pub use extractor::FeatureExtractor;
 pub use flow::{FLOW_FEATURES, FlowParams};
 pub use grid::{GRID_COLS, GRID_ROWS, WINDOWS, WindowGrid};

@@ -14,10 +14,10 @@ use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
-use super::fast::{self, PackedConv, PackedLinear, PackedTransposedConv, Scratch};
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
+use super::packed::{self, PackedConv, PackedLinear, PackedTransposedConv, Scratch};
 use super::weights::Network;
-use crate::camera::Frame;
+use crate::observation::Frame;
 
 /// The architecture's sizes and the objective's β.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -313,7 +313,7 @@ impl VaeEncoderFast {
 
     /// The latent mean μ for one 64×64 image (`net_input::input_frame`).
     pub fn mu(&mut self, image: &Frame) -> &[f32] {
-        let par = fast::parallelism(self.threads);
+        let par = packed::parallelism(self.threads);
         let s = &mut self.scratch;
         s.a.resize(INPUT_PX * INPUT_PX * 3, 0.0);
         net_input::write_hwc(image, &mut s.a);
@@ -364,7 +364,7 @@ pub struct VaeDecoderFast {
 impl VaeDecoderFast {
     /// The image decoded from latent `z`, through the final sigmoid, as 8-bit RGB.
     pub fn reconstruct(&self, z: &[f32]) -> Frame {
-        let par = fast::parallelism(1);
+        let par = packed::parallelism(1);
         let (mut a, mut b, mut col) = (Vec::new(), Vec::new(), Vec::new());
         self.fc1.run(z, &mut a, par);
         self.fc2.run(&a, &mut b, par);
@@ -399,7 +399,7 @@ mod tests {
     use candle_core::Device;
 
     use super::*;
-    use crate::policy::weights::Model;
+    use crate::nets::weights::Model;
 
     #[test]
     fn shapes_and_fast_path_agree() -> Result<()> {

@@ -10,7 +10,7 @@ use super::layout::{
 };
 use super::plane::{Plane, sobel};
 use super::structure_tensor::{ORIENTATION_BINS, StructureTensor};
-use crate::camera::Frame;
+use crate::observation::Frame;
 
 /// Computes the features of successive frames. It keeps the previous frame for the
 /// optical flow and reuses its buffers, so extracting allocates only when the frame size
@@ -157,7 +157,7 @@ impl FeatureExtractor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::synthetic_frames;
+    use crate::observation::synthetic_frames;
 
     #[test]
     fn a_frame_gives_finite_features_and_the_first_has_no_flow() {

@@ -1,0 +1,253 @@
+//! Processing time per frame of each shipped controller (resizing and, for ridge, the
+//! features included), on one thread and on all; for the two networks also the network
+//! alone on frames already 64×64 (as onnxruntime is timed) and stock candle's batch-1
+//! forward pass; the features alone; and training throughput.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::Cpu;
+use crate::features::FeatureExtractor;
+use crate::nets::{
+    BetaVae, MlpHead, MlpHeadConfig, Model, ResNet8, ResNet8Config, TrainConfig, TrainError,
+    VaeConfig, input_frame, to_input, train_e2e, train_head, train_vae,
+};
+use crate::observation::{Frame, Observation, synthetic_frames};
+use crate::policy::{Controller, ControllerError, ControllerKind};
+
+/// Time per frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BenchStats {
+    /// Mean, ms.
+    pub mean_ms: f64,
+    /// Standard deviation, ms.
+    pub std_ms: f64,
+}
+
+/// Mean and standard deviation of `times_ms`.
+fn stats(times_ms: &[f64]) -> BenchStats {
+    let n = times_ms.len().max(1) as f64;
+    let mean_ms = times_ms.iter().sum::<f64>() / n;
+    let var = times_ms.iter().map(|t| (t - mean_ms).powi(2)).sum::<f64>() / n;
+    BenchStats {
+        mean_ms,
+        std_ms: var.sqrt(),
+    }
+}
+
+/// Times `iterations` commands of `controller` on `frames` in turn, after a few untimed
+/// ones; runs on the calling thread (the controller's own thread setting applies).
+pub fn bench_controller(
+    controller: &mut dyn Controller,
+    frames: &[Frame],
+    iterations: usize,
+) -> BenchStats {
+    if frames.is_empty() {
+        return stats(&[]);
+    }
+    let observe = |i: usize| Observation {
+        t_s: 0.1 * i as f32,
+        frame: Some(&frames[i % frames.len()]),
+    };
+    for i in 0..5 {
+        std::hint::black_box(controller.command(&observe(i)));
+    }
+    let times_ms: Vec<f64> = (0..iterations)
+        .map(|i| {
+            let start = Instant::now();
+            std::hint::black_box(controller.command(&observe(i)));
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    stats(&times_ms)
+}
+
+/// For comparison: the same two networks through stock candle at batch 1 (`forward` on a
+/// `1 × 3 × 64 × 64` tensor), resizing included; candle picks its own threads.
+/// Returns (ResNet-8, β-VAE encoder + MLP).
+fn bench_candle_ms(iterations: usize) -> candle_core::Result<(BenchStats, BenchStats)> {
+    let frames = synthetic_frames();
+    let resnet = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
+    let vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+    let head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 0)?;
+    let time = |f: &dyn Fn(&Frame) -> candle_core::Result<f32>| {
+        let mut times_ms = Vec::with_capacity(iterations);
+        for i in 0..iterations + 5 {
+            let start = Instant::now();
+            std::hint::black_box(f(&frames[i % frames.len()])?);
+            if i >= 5 {
+                times_ms.push(start.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        candle_core::Result::Ok(stats(&times_ms))
+    };
+    let e2e = time(&|frame| {
+        resnet
+            .net
+            .forward(&to_input(frame)?)?
+            .flatten_all()?
+            .to_vec1::<f32>()?
+            .first()
+            .copied()
+            .ok_or_else(|| candle_core::Error::Msg("no output".to_string()))
+    })?;
+    let vae_mlp = time(&|frame| {
+        let (mu, _) = vae.net.encoder().forward(&to_input(frame)?)?;
+        head.net
+            .forward(&mu)?
+            .flatten_all()?
+            .to_vec1::<f32>()?
+            .first()
+            .copied()
+            .ok_or_else(|| candle_core::Error::Msg("no output".to_string()))
+    })?;
+    Ok((e2e, vae_mlp))
+}
+
+/// Training speed, images per second, each network trained one epoch on synthetic images.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrainingThroughput {
+    /// The β-VAE (encoder and decoder).
+    pub vae_images_per_s: f64,
+    /// The ResNet-8.
+    pub e2e_images_per_s: f64,
+    /// The MLP head, latents computed once included.
+    pub head_images_per_s: f64,
+}
+
+/// Trains each network for one epoch of `images` synthetic images in minibatches of
+/// `batch_size` (candle's threads) and reports images per second.
+pub fn bench_training(images: usize, batch_size: usize) -> Result<TrainingThroughput, TrainError> {
+    let frames: Vec<Frame> = synthetic_frames()
+        .iter()
+        .map(input_frame)
+        .cycle()
+        .take(images)
+        .collect();
+    let yaw: Vec<f32> = (0..images).map(|i| (i % 17) as f32 * 5.0 - 40.0).collect();
+    let cfg = TrainConfig {
+        epochs: 1,
+        batch_size,
+        holdout_fraction: 0.0,
+        ..TrainConfig::default()
+    };
+    let rate = |start: Instant| images as f64 / start.elapsed().as_secs_f64();
+    let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+    let start = Instant::now();
+    train_vae(&mut vae, &frames, &cfg, &mut |_| {})?;
+    let vae_images_per_s = rate(start);
+    let mut resnet = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
+    let start = Instant::now();
+    train_e2e(&mut resnet, &frames, &yaw, &cfg, &mut |_| {})?;
+    let e2e_images_per_s = rate(start);
+    let mut head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 0)?;
+    let start = Instant::now();
+    train_head(&mut head, &vae, &frames, &yaw, &cfg, &mut |_| {})?;
+    Ok(TrainingThroughput {
+        vae_images_per_s,
+        e2e_images_per_s,
+        head_images_per_s: rate(start),
+    })
+}
+
+/// The features alone: `frames` frames of `synthetic_frames` in turn (after one untimed
+/// frame) with `threads` (1: the calling thread, 0: all cores).
+fn bench_features_ms(frames: usize, threads: usize) -> BenchStats {
+    let sequence = synthetic_frames();
+    let mut extractor = FeatureExtractor::default();
+    extractor.set_threads(threads);
+    extractor.extract(&sequence[0]);
+    let times_ms: Vec<f64> = (0..frames)
+        .map(|i| {
+            let start = Instant::now();
+            std::hint::black_box(extractor.extract(&sequence[(i + 1) % sequence.len()]));
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    stats(&times_ms)
+}
+
+/// One controller on one thread setting.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerBench {
+    /// The controller.
+    pub controller: String,
+    /// `one` thread or `all`.
+    pub threads: String,
+    /// Frame to command, 320×240 frames.
+    pub frame: BenchStats,
+    /// The network alone, on frames already 64×64 (networks only).
+    pub network: Option<BenchStats>,
+}
+
+/// What `bench controllers` measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllersBench {
+    /// Each shipped controller, one thread and all.
+    pub controllers: Vec<ControllerBench>,
+    /// The hand-made features alone, one thread and all.
+    pub features: [BenchStats; 2],
+    /// Stock candle's batch-1 forward pass (ResNet-8, β-VAE encoder + MLP), fresh weights.
+    pub candle: [BenchStats; 2],
+    /// Training throughput (none when skipped).
+    pub training: Option<TrainingThroughput>,
+    /// The CPU.
+    pub cpu: Cpu,
+}
+
+/// Why `bench controllers` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllersBenchError {
+    /// A shipped controller could not be loaded.
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    /// Training failed.
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    /// candle failed.
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+}
+
+/// Times each shipped controller `iterations` times per thread setting on synthetic
+/// frames, and training on `train_images` images (0: skip).
+pub fn bench_controllers(
+    iterations: usize,
+    train_images: usize,
+) -> Result<ControllersBench, ControllersBenchError> {
+    let frames = synthetic_frames();
+    let small: Vec<Frame> = frames.iter().map(input_frame).collect();
+    let mut controllers = Vec::new();
+    for (threads, label) in [(1, "one"), (0, "all")] {
+        for kind in ControllerKind::LEARNED {
+            let mut c = kind.load(None)?.controller;
+            c.set_threads(threads);
+            let frame = bench_controller(c.as_mut(), &frames, iterations);
+            let network = kind
+                .info()
+                .views
+                .network_input
+                .then(|| bench_controller(c.as_mut(), &small, iterations));
+            controllers.push(ControllerBench {
+                controller: kind.name().to_string(),
+                threads: label.to_string(),
+                frame,
+                network,
+            });
+        }
+    }
+    let (e2e, vae) = bench_candle_ms(iterations)?;
+    Ok(ControllersBench {
+        controllers,
+        features: [
+            bench_features_ms(iterations, 1),
+            bench_features_ms(iterations, 0),
+        ],
+        candle: [e2e, vae],
+        training: (train_images > 0)
+            .then(|| bench_training(train_images, 64))
+            .transpose()?,
+        cpu: Cpu::here(),
+    })
+}

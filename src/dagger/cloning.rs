@@ -1,0 +1,186 @@
+//! `rivernav train`: behavioural cloning on simulated expert demonstrations (`demos`),
+//! trained by the same `Learner` as each DAgger iteration, and the β-VAE on frames from
+//! random poses (`views`). Seeded, so a run repeats exactly.
+
+use std::path::PathBuf;
+
+use super::demos::{DemoParams, collect_demos};
+use super::learner::{LearnError, Learner, TrainReport, TrainingBudget};
+use super::views::collect_views;
+use crate::camera::{Camera, CameraError, CameraParams};
+use crate::flight::FlightParams;
+use crate::nets::{
+    BetaVae, EpochLoss, Model, Progress, TrainConfig, TrainError, TrainingData, VaeConfig,
+    WeightsError, train_vae,
+};
+use crate::policy::ControllerKind;
+use crate::runner::RunError;
+use crate::world::{SpecError, World, resolve};
+
+/// What `rivernav train` trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrainTarget {
+    /// The β-VAE (encoder and decoder) that the `vae` controller's head sits on.
+    Vae,
+    /// A controller's weights (for `vae`, its MLP head) on expert demonstrations.
+    Controller(ControllerKind),
+}
+
+/// The data and the training of one `rivernav train` run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CloneOptions {
+    /// Maps the data come from.
+    pub maps: Vec<String>,
+    /// Expert flights per map (controllers).
+    pub episodes: usize,
+    /// Control steps kept per flight at most (10 per second).
+    pub steps: usize,
+    /// Random views per map (the β-VAE).
+    pub views: usize,
+    /// Training epochs (default: β-VAE 3, the networks as a DAgger run's first training).
+    pub epochs: Option<usize>,
+    /// Seed of the data, the initialisation and the training.
+    pub seed: u64,
+    /// The weights file to write.
+    pub out: PathBuf,
+    /// The β-VAE whose frozen encoder the `vae` controller's head is trained on.
+    pub encoder: PathBuf,
+}
+
+/// Why `rivernav train` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CloneError {
+    /// No maps to take data from.
+    #[error("no maps: name at least one, e.g. map1")]
+    NoMaps,
+    /// A map could not be resolved.
+    #[error(transparent)]
+    Map(#[from] SpecError),
+    /// The camera failed.
+    #[error(transparent)]
+    Camera(#[from] CameraError),
+    /// A demonstration flight failed.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// Retraining failed.
+    #[error(transparent)]
+    Learn(#[from] LearnError),
+    /// The β-VAE could not be trained.
+    #[error(transparent)]
+    Train(#[from] TrainError),
+    /// The β-VAE could not be written.
+    #[error(transparent)]
+    Weights(#[from] WeightsError),
+    /// candle failed building the β-VAE.
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+}
+
+/// Resolves and generates the maps.
+fn worlds(maps: &[String]) -> Result<Vec<(String, World)>, CloneError> {
+    if maps.is_empty() {
+        return Err(CloneError::NoMaps);
+    }
+    maps.iter()
+        .map(|m| Ok((m.clone(), World::generate(&resolve(m)?))))
+        .collect()
+}
+
+/// Trains the β-VAE on `options.views` frames from seeded random poses per map (±40° off
+/// the river's heading) and writes it to `options.out`; `on_views(n)` after each map's
+/// `n` views. Returns the weights' SHA-256 and the losses per epoch.
+pub fn train_vae_on_views(
+    options: &CloneOptions,
+    on_views: &mut dyn FnMut(usize),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<(String, Vec<EpochLoss>), CloneError> {
+    let worlds = worlds(&options.maps)?;
+    let mut camera = Camera::new(CameraParams::default())?;
+    let flight = FlightParams::default();
+    let mut images = Vec::new();
+    for (i, (name, world)) in worlds.iter().enumerate() {
+        let seed = options.seed.wrapping_add(i as u64);
+        images.extend(collect_views(
+            &mut camera,
+            world,
+            name,
+            &flight,
+            options.views,
+            40.0,
+            seed,
+        )?);
+        on_views(options.views);
+    }
+    let mut model = Model::<BetaVae>::new(&VaeConfig::paper(), options.seed)?;
+    model.meta.training = TrainingData {
+        description: format!(
+            "frames from {} seeded random poses per map inside the corridor, heading within \
+             ±40° of the river's",
+            options.views
+        ),
+        maps: options.maps.clone(),
+        ..TrainingData::default()
+    };
+    let cfg = TrainConfig {
+        epochs: options.epochs.unwrap_or(3),
+        seed: options.seed,
+        ..TrainConfig::default()
+    };
+    let losses = train_vae(&mut model, &images, &cfg, progress)?;
+    let sha = model.save(&options.out)?;
+    Ok((sha, losses))
+}
+
+/// Trains `kind` on expert demonstrations (`options.episodes` flights per map from seeded
+/// random starts, with perturbation bursts) with the learner DAgger uses, and writes its
+/// weights to `options.out`; `on_step` after each demonstration step.
+pub fn clone_expert(
+    kind: ControllerKind,
+    options: &CloneOptions,
+    on_step: &mut dyn FnMut(),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<TrainReport, CloneError> {
+    let worlds = worlds(&options.maps)?;
+    // Load the encoder before collecting, so a bad one fails at once.
+    let mut learner = Learner::new(kind, &options.encoder)?;
+    let mut camera = Camera::new(CameraParams::default())?;
+    let flight = FlightParams::default();
+    let params = DemoParams {
+        episodes: options.episodes,
+        max_steps: options.steps,
+        features: kind.needs_features(),
+        seed: options.seed,
+        ..DemoParams::default()
+    };
+    let mut units = Vec::new();
+    for (name, world) in &worlds {
+        units.push(collect_demos(
+            &mut camera,
+            world,
+            name,
+            &flight,
+            &params,
+            on_step,
+        )?);
+    }
+    let mut budget = TrainingBudget::default();
+    if let Some(epochs) = options.epochs {
+        budget.e2e_first_epochs = epochs;
+        budget.head_first_epochs = epochs;
+    }
+    let description = format!(
+        "expert demonstrations at 10 Hz: {} flights per map from seeded random starts, at \
+         most {} steps each, with seeded yaw-rate bursts (up to ±{} deg/s, 0.3-1 s) added \
+         to what was flown; labels are the expert's commands",
+        options.episodes, options.steps, params.burst_dps
+    );
+    Ok(learner.train(
+        &units,
+        None,
+        &options.out,
+        &budget,
+        options.seed,
+        description,
+        progress,
+    )?)
+}
