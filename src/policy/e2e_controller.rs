@@ -4,71 +4,42 @@
 //! (`ResNet8Fast`).
 
 use std::path::Path;
-use std::time::Instant;
 
-use super::{Controller, Explanation};
-use crate::nets::net_input;
-use crate::nets::{GradCam, at_input};
-use crate::nets::{Model, WeightsError};
-use crate::nets::{ResNet8, ResNet8Fast};
+use super::ControllerKind;
+use super::net_controller::{NetController, PackedNetwork};
+use crate::nets::{Heatmap, Model, ResNet8, ResNet8Fast, WeightsError};
 use crate::observation::Frame;
-use crate::observation::Observation;
 
-/// What a network controller keeps of its last frame, to explain it.
-pub(crate) struct LastFrame {
-    /// The network's 64×64 input.
-    pub input: Frame,
-    /// The camera frame's width and height, pixels.
-    pub frame_size: (u32, u32),
-    /// Time from frame to command, resizing included, ms.
-    pub processing_ms: f32,
-    /// The network's output before the clamp, deg/s.
-    pub yaw_rate_dps: f32,
-}
-
-impl LastFrame {
-    /// Runs `net` on the 64×64 input of `frame`, timing the whole (resizing included).
-    pub(crate) fn run(frame: &Frame, net: impl FnOnce(&Frame) -> f32) -> Self {
-        let start = Instant::now();
-        let input = net_input::input_frame(frame);
-        let yaw_rate_dps = net(&input);
-        Self {
-            input,
-            frame_size: (frame.width, frame.height),
-            processing_ms: start.elapsed().as_secs_f32() * 1e3,
-            yaw_rate_dps,
-        }
-    }
-}
-
-/// `yaw_rate_dps` clamped to ±`limit`; 0 when not finite.
-pub(crate) fn clamp_command(yaw_rate_dps: f32, limit: f32) -> f32 {
-    if yaw_rate_dps.is_finite() {
-        yaw_rate_dps.clamp(-limit, limit)
-    } else {
-        0.0
-    }
+/// The ResNet-8, as the `e2e` controller flies it.
+pub struct E2eNet {
+    model: Model<ResNet8>,
+    fast: ResNet8Fast,
 }
 
 /// The ResNet-8 controller (`e2e`).
-pub struct E2eController {
-    model: Model<ResNet8>,
-    fast: ResNet8Fast,
-    /// Command limit, deg/s (default: 45, the paper's).
-    pub max_yaw_rate_dps: f32,
-    last: Option<LastFrame>,
+pub type E2eController = NetController<E2eNet>;
+
+impl PackedNetwork for E2eNet {
+    const KIND: ControllerKind = ControllerKind::E2e;
+
+    fn yaw_rate_dps(&mut self, input: &Frame) -> f32 {
+        self.fast.forward(input)
+    }
+
+    fn set_threads(&mut self, threads: usize) {
+        self.fast.set_threads(threads);
+    }
+
+    fn coarse_cam(&self, _yaw_rate_dps: f32) -> Heatmap {
+        self.fast.grad_cam()
+    }
 }
 
-impl E2eController {
+impl NetController<E2eNet> {
     /// A controller flying `model` (packed once here), on one thread.
     pub fn new(model: Model<ResNet8>) -> candle_core::Result<Self> {
         let fast = model.net.pack()?;
-        Ok(Self {
-            model,
-            fast,
-            max_yaw_rate_dps: 45.0,
-            last: None,
-        })
+        Ok(Self::flying(E2eNet { model, fast }))
     }
 
     /// A controller flying the weights in `path` (see `Model::load`).
@@ -82,75 +53,21 @@ impl E2eController {
 
     /// The model flown.
     pub fn model(&self) -> &Model<ResNet8> {
-        &self.model
+        &self.net.model
     }
 
     /// The model back, e.g. to fine-tune it (build a new controller afterwards).
     pub fn into_model(self) -> Model<ResNet8> {
-        self.model
-    }
-
-    /// Grad-CAM of the last frame commanded on, from the packed network's activations
-    /// (none since the last reset: `None`).
-    pub fn grad_cam(&self) -> Option<GradCam> {
-        let last = self.last.as_ref()?;
-        Some(GradCam::from_coarse(
-            self.fast.grad_cam(),
-            last.yaw_rate_dps,
-            last.frame_size,
-        ))
-    }
-}
-
-impl Controller for E2eController {
-    fn views(&self) -> super::Views {
-        super::ControllerKind::E2e.info().views
-    }
-
-    fn set_threads(&mut self, threads: usize) {
-        self.fast.set_threads(threads);
-    }
-
-    fn name(&self) -> &str {
-        super::ControllerKind::E2e.name()
-    }
-
-    /// The network's yaw rate for the frame, clamped to ±`max_yaw_rate_dps`; 0 without a
-    /// frame.
-    fn command(&mut self, obs: &Observation<'_>) -> f32 {
-        let Some(frame) = obs.frame else { return 0.0 };
-        let last = self
-            .last
-            .insert(LastFrame::run(frame, |x| self.fast.forward(x)));
-        clamp_command(last.yaw_rate_dps, self.max_yaw_rate_dps)
-    }
-
-    fn reset(&mut self) {
-        self.last = None;
-    }
-
-    fn processing_ms(&self) -> Option<f32> {
-        self.last.as_ref().map(|l| l.processing_ms)
-    }
-
-    /// Processing time, the 64×64 input and its Grad-CAM map (64×64; `grad_cam` also gives
-    /// it at the frame's size).
-    fn explain(&self) -> Option<Explanation> {
-        let last = self.last.as_ref()?;
-        Some(Explanation {
-            processing_ms: last.processing_ms,
-            attention: Some(at_input(&self.fast.grad_cam())),
-            input: Some(last.input.clone()),
-            reconstruction: None,
-        })
+        self.net.model
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::ResNet8Config;
-    use crate::observation::synthetic_frames;
+    use crate::nets::{ResNet8Config, net_input};
+    use crate::observation::{Observation, synthetic_frames};
+    use crate::policy::Controller;
 
     #[test]
     fn commands_clamp_and_explain() -> candle_core::Result<()> {

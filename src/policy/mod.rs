@@ -3,18 +3,20 @@
 
 mod e2e_controller;
 mod explanation;
+mod net_controller;
 mod registry;
 mod ridge_controller;
 mod vae_controller;
 
-pub use e2e_controller::E2eController;
+pub use e2e_controller::{E2eController, E2eNet};
 pub use explanation::{Explanation, Reconstruction};
+pub use net_controller::{NetController, PackedNetwork};
 pub use registry::{
     ControllerError, ControllerKind, KindInfo, Loaded, Training, VAE_ENCODER_FILE, Views,
     assets_dir,
 };
 pub use ridge_controller::RidgeController;
-pub use vae_controller::VaeController;
+pub use vae_controller::{VaeController, VaeNet};
 
 use crate::observation::Observation;
 

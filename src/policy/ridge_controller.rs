@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use super::e2e_controller::clamp_command;
+use super::net_controller::clamp_command;
 use super::{Controller, Explanation};
 use crate::features::{FeatureExtractor, GRID_COLS, GRID_ROWS};
 use crate::nets::{Heatmap, RidgeModel};

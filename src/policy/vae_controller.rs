@@ -9,42 +9,73 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use super::e2e_controller::{LastFrame, clamp_command};
-use super::{Controller, Explanation, Reconstruction};
-use crate::nets::Heatmap;
-use crate::nets::{BetaVae, VaeDecoderFast, VaeEncoderFast};
-use crate::nets::{GradCam, at_input, cam_from_gradient, explained_sign};
-use crate::nets::{MlpHead, MlpHeadFast};
-use crate::nets::{Model, WeightsError};
-use crate::observation::Observation;
+use super::net_controller::{NetController, PackedNetwork};
+use super::{ControllerKind, Reconstruction};
+use crate::nets::{
+    BetaVae, Heatmap, MlpHead, MlpHeadFast, Model, VaeDecoderFast, VaeEncoderFast, WeightsError,
+    cam_from_gradient, explained_sign,
+};
+use crate::observation::Frame;
 
-/// The β-VAE + MLP controller (`vae`).
-pub struct VaeController {
+/// The β-VAE's frozen encoder and the MLP head, as the `vae` controller flies them.
+pub struct VaeNet {
     vae: Model<BetaVae>,
     head: Model<MlpHead>,
     encoder: VaeEncoderFast,
     head_fast: MlpHeadFast,
     decoder: Arc<VaeDecoderFast>,
-    /// Command limit, deg/s (default: 45, the paper's).
-    pub max_yaw_rate_dps: f32,
-    last: Option<LastFrame>,
 }
 
-impl VaeController {
+/// The β-VAE + MLP controller (`vae`).
+pub type VaeController = NetController<VaeNet>;
+
+impl PackedNetwork for VaeNet {
+    const KIND: ControllerKind = ControllerKind::Vae;
+
+    /// The head's yaw rate for the input's latent mean.
+    fn yaw_rate_dps(&mut self, input: &Frame) -> f32 {
+        self.head_fast.forward(self.encoder.mu(input))
+    }
+
+    fn set_threads(&mut self, threads: usize) {
+        self.encoder.set_threads(threads);
+    }
+
+    /// The 4×4 Grad-CAM map of the last command: the gradient of the head's output (of its
+    /// negation for a left turn) at the encoder's last convolutional map.
+    fn coarse_cam(&self, yaw_rate_dps: f32) -> Heatmap {
+        let sign = explained_sign(yaw_rate_dps);
+        let grad_mu: Vec<f32> = self
+            .head_fast
+            .input_gradient()
+            .iter()
+            .map(|g| sign * g)
+            .collect();
+        let grad = self.encoder.feature_gradient(&grad_mu);
+        cam_from_gradient(self.encoder.features(), &grad, self.encoder.map_hwc())
+    }
+
+    fn reconstruction(&self) -> Option<Reconstruction> {
+        Some(Reconstruction::new(
+            self.encoder.last_mu().to_vec(),
+            Arc::clone(&self.decoder),
+        ))
+    }
+}
+
+impl NetController<VaeNet> {
     /// A controller flying `head` on `vae`'s encoder (both packed once here), on one thread.
     pub fn new(vae: Model<BetaVae>, head: Model<MlpHead>) -> candle_core::Result<Self> {
         let encoder = vae.net.encoder().pack()?;
         let head_fast = head.net.pack()?;
         let decoder = Arc::new(vae.net.pack_decoder()?);
-        Ok(Self {
+        Ok(Self::flying(VaeNet {
             vae,
             head,
             encoder,
             head_fast,
             decoder,
-            max_yaw_rate_dps: 45.0,
-            last: None,
-        })
+        }))
     }
 
     /// A controller flying the weights in `vae_path` and `head_path` (see `Model::load`);
@@ -73,96 +104,27 @@ impl VaeController {
 
     /// The β-VAE flown.
     pub fn vae(&self) -> &Model<BetaVae> {
-        &self.vae
+        &self.net.vae
     }
 
     /// The MLP head flown.
     pub fn head(&self) -> &Model<MlpHead> {
-        &self.head
+        &self.net.head
     }
 
     /// The β-VAE and the head back, e.g. to fine-tune the head (build a new controller
     /// afterwards).
     pub fn into_models(self) -> (Model<BetaVae>, Model<MlpHead>) {
-        (self.vae, self.head)
-    }
-
-    /// Grad-CAM of the last frame commanded on (none since the last reset: `None`).
-    pub fn grad_cam(&self) -> Option<GradCam> {
-        let last = self.last.as_ref()?;
-        Some(GradCam::from_coarse(
-            self.coarse_cam(last),
-            last.yaw_rate_dps,
-            last.frame_size,
-        ))
-    }
-
-    /// The 4×4 Grad-CAM map of the last command: the gradient of the head's output (of its
-    /// negation for a left turn) at the encoder's last convolutional map.
-    fn coarse_cam(&self, last: &LastFrame) -> Heatmap {
-        let sign = explained_sign(last.yaw_rate_dps);
-        let grad_mu: Vec<f32> = self
-            .head_fast
-            .input_gradient()
-            .iter()
-            .map(|g| sign * g)
-            .collect();
-        let grad = self.encoder.feature_gradient(&grad_mu);
-        cam_from_gradient(self.encoder.features(), &grad, self.encoder.map_hwc())
-    }
-}
-
-impl Controller for VaeController {
-    fn views(&self) -> super::Views {
-        super::ControllerKind::Vae.info().views
-    }
-
-    fn set_threads(&mut self, threads: usize) {
-        self.encoder.set_threads(threads);
-    }
-
-    fn name(&self) -> &str {
-        super::ControllerKind::Vae.name()
-    }
-
-    /// The head's yaw rate for the frame's latent mean, clamped to ±`max_yaw_rate_dps`; 0
-    /// without a frame.
-    fn command(&mut self, obs: &Observation<'_>) -> f32 {
-        let Some(frame) = obs.frame else { return 0.0 };
-        let (encoder, head) = (&mut self.encoder, &mut self.head_fast);
-        let last = LastFrame::run(frame, |x| head.forward(encoder.mu(x)));
-        clamp_command(self.last.insert(last).yaw_rate_dps, self.max_yaw_rate_dps)
-    }
-
-    fn reset(&mut self) {
-        self.last = None;
-    }
-
-    fn processing_ms(&self) -> Option<f32> {
-        self.last.as_ref().map(|l| l.processing_ms)
-    }
-
-    /// Processing time, the 64×64 input, its Grad-CAM map (64×64; `grad_cam` also gives it
-    /// at the frame's size) and the reconstruction (decoded when asked for).
-    fn explain(&self) -> Option<Explanation> {
-        let last = self.last.as_ref()?;
-        Some(Explanation {
-            processing_ms: last.processing_ms,
-            attention: Some(at_input(&self.coarse_cam(last))),
-            input: Some(last.input.clone()),
-            reconstruction: Some(Reconstruction::new(
-                self.encoder.last_mu().to_vec(),
-                Arc::clone(&self.decoder),
-            )),
-        })
+        (self.net.vae, self.net.head)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::{MlpHeadConfig, VaeConfig, WeightsError, net_input, vae_grad_cam};
-    use crate::observation::synthetic_frames;
+    use crate::nets::{MlpHeadConfig, VaeConfig, net_input, vae_grad_cam};
+    use crate::observation::{Observation, synthetic_frames};
+    use crate::policy::Controller;
 
     #[test]
     fn commands_clamp_and_explain_with_a_reconstruction() -> candle_core::Result<()> {
