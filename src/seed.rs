@@ -16,3 +16,15 @@ pub fn unit_seed(seed: u64, k: u32, name: &str) -> u64 {
     x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     x ^ (x >> 31)
 }
+
+/// A number in [0, 1) from 32 bits, well mixed (the "lowbias32" finaliser), for
+/// deterministic textures and placements.
+pub fn unit_from_bits(bits: u32) -> f32 {
+    let mut h = bits;
+    h ^= h >> 16;
+    h = h.wrapping_mul(0x7feb_352d);
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x846c_a68b);
+    h ^= h >> 16;
+    (h >> 8) as f32 / (1u32 << 24) as f32
+}

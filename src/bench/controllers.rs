@@ -82,25 +82,17 @@ fn bench_candle_ms(iterations: usize) -> candle_core::Result<(BenchStats, BenchS
         }
         candle_core::Result::Ok(stats(&times_ms))
     };
-    let e2e = time(&|frame| {
-        resnet
-            .net
-            .forward(&to_input(frame)?)?
-            .flatten_all()?
+    let first = |t: candle_core::Tensor| -> candle_core::Result<f32> {
+        t.flatten_all()?
             .to_vec1::<f32>()?
             .first()
             .copied()
             .ok_or_else(|| candle_core::Error::Msg("no output".to_string()))
-    })?;
+    };
+    let e2e = time(&|frame| first(resnet.net.forward(&to_input(frame)?)?))?;
     let vae_mlp = time(&|frame| {
         let (mu, _) = vae.net.encoder().forward(&to_input(frame)?)?;
-        head.net
-            .forward(&mu)?
-            .flatten_all()?
-            .to_vec1::<f32>()?
-            .first()
-            .copied()
-            .ok_or_else(|| candle_core::Error::Msg("no output".to_string()))
+        first(head.net.forward(&mu)?)
     })?;
     Ok((e2e, vae_mlp))
 }

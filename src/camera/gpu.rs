@@ -92,3 +92,28 @@ fn rank(t: wgpu::DeviceType) -> u8 {
         wgpu::DeviceType::Other => 4,
     }
 }
+
+/// A 2D texture of `layers` layers, one mip level, one sample.
+pub(super) fn texture_2d(
+    label: &str,
+    width: u32,
+    height: u32,
+    layers: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::TextureDescriptor<'_> {
+    wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: layers,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    }
+}

@@ -5,6 +5,7 @@
 
 use nalgebra::Vector2;
 
+use super::gpu::texture_2d;
 use super::pipelines::{COLOUR_FORMAT, DEPTH_FORMAT};
 use super::view::View;
 
@@ -37,10 +38,11 @@ impl Lightmap {
             ((size.x / texel).ceil() as u32).clamp(1, MAX_TEXELS),
             ((size.y / texel).ceil() as u32).clamp(1, MAX_TEXELS),
         );
-        let texture = device.create_texture(&descriptor(
+        let texture = device.create_texture(&texture_2d(
             "lightmap",
             width,
             height,
+            1,
             COLOUR_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
         ));
@@ -56,8 +58,9 @@ impl Lightmap {
     /// A 1×1 stand-in, bound while the real lightmap is being baked.
     pub fn placeholder(device: &wgpu::Device) -> wgpu::TextureView {
         device
-            .create_texture(&descriptor(
+            .create_texture(&texture_2d(
                 "lightmap placeholder",
+                1,
                 1,
                 1,
                 COLOUR_FORMAT,
@@ -75,10 +78,11 @@ impl Lightmap {
     /// A depth buffer for the bake.
     pub fn bake_depth(&self, device: &wgpu::Device) -> wgpu::TextureView {
         device
-            .create_texture(&descriptor(
+            .create_texture(&texture_2d(
                 "lightmap depth",
                 self.width,
                 self.height,
+                1,
                 DEPTH_FORMAT,
                 wgpu::TextureUsages::RENDER_ATTACHMENT,
             ))
@@ -93,28 +97,5 @@ impl Lightmap {
             1.0 / (self.hi.x - self.lo.x),
             1.0 / (self.hi.y - self.lo.y),
         ]
-    }
-}
-
-fn descriptor(
-    label: &str,
-    width: u32,
-    height: u32,
-    format: wgpu::TextureFormat,
-    usage: wgpu::TextureUsages,
-) -> wgpu::TextureDescriptor<'_> {
-    wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage,
-        view_formats: &[],
     }
 }

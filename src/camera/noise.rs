@@ -4,6 +4,8 @@
 //! nearest mip level (bilinear within it): blending two levels cost lavapipe 12–19 % of a
 //! frame and changed the image by a fraction of a level.
 
+use crate::seed::unit_from_bits;
+
 /// Texels per side.
 const SIZE: u32 = 256;
 /// Lattice cells per side of each channel, coarsest first.
@@ -19,15 +21,11 @@ pub(crate) struct NoiseTexture {
 }
 
 fn lattice(channel: u32, x: u32, y: u32) -> f32 {
-    let mut h = x.wrapping_mul(0x9e37_79b9)
-        ^ y.wrapping_mul(0x85eb_ca6b)
-        ^ channel.wrapping_mul(0xc2b2_ae35);
-    h ^= h >> 16;
-    h = h.wrapping_mul(0x7feb_352d);
-    h ^= h >> 15;
-    h = h.wrapping_mul(0x846c_a68b);
-    h ^= h >> 16;
-    (h >> 8) as f32 / (1u32 << 24) as f32
+    unit_from_bits(
+        x.wrapping_mul(0x9e37_79b9)
+            ^ y.wrapping_mul(0x85eb_ca6b)
+            ^ channel.wrapping_mul(0xc2b2_ae35),
+    )
 }
 
 /// Smooth tileable value noise of `channel` at texel (`x`, `y`), in [0, 1].

@@ -5,6 +5,7 @@ use std::sync::mpsc;
 
 use super::error::CameraError;
 use super::gpu::Gpu;
+use super::gpu::texture_2d;
 use super::pipelines::{COLOUR_FORMAT, DEPTH_FORMAT};
 
 /// Where frames are drawn and how they come back.
@@ -29,20 +30,7 @@ impl Target {
     /// A target of `layers` layers of `width × height` pixels.
     pub fn new(device: &wgpu::Device, width: u32, height: u32, layers: u32) -> Self {
         let texture = |label, format, usage, layers| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: layers,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
+            device.create_texture(&texture_2d(label, width, height, layers, format, usage))
         };
         let colour = texture(
             "camera colour",

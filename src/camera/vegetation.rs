@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 use super::uniforms::slot;
 use super::unit_mesh::Shape;
 use super::view::View;
+use crate::seed::unit_from_bits;
 use crate::world::{Species, World};
 
 /// A canopy or bush instance (`a`: centre and horizontal radius; `b`: vertical radius,
@@ -103,13 +104,7 @@ pub(crate) struct Vegetation {
 
 /// A deterministic number in [0, 1) from an index and a salt.
 fn unit_hash(i: usize, salt: u32) -> f32 {
-    let mut x = (i as u32).wrapping_mul(0x9e37_79b9) ^ salt.wrapping_mul(0x85eb_ca6b);
-    x ^= x >> 16;
-    x = x.wrapping_mul(0x7feb_352d);
-    x ^= x >> 15;
-    x = x.wrapping_mul(0x846c_a68b);
-    x ^= x >> 16;
-    (x >> 8) as f32 / (1u32 << 24) as f32
+    unit_from_bits((i as u32).wrapping_mul(0x9e37_79b9) ^ salt.wrapping_mul(0x85eb_ca6b))
 }
 
 fn ribbon(a: Vector3<f32>, b: Vector3<f32>, radius: f32, material: f32) -> Ribbon {

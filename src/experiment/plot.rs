@@ -108,11 +108,7 @@ pub fn grouped_bars(
         .max(11 * title.len() as u32 + 40);
     let mut buf = vec![255u8; (width * HEIGHT * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, (width, HEIGHT)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-        let root = root
-            .titled(title, ("sans-serif", 20))
-            .map_err(|x| e(x.to_string()))?;
+        let root = titled_root(&mut buf, width, title, &e)?;
         let areas = root.split_evenly((1, panels.len().max(1)));
         let y_max = panels
             .iter()
@@ -236,11 +232,7 @@ pub fn histograms(
             .collect()
     };
     {
-        let root = BitMapBackend::with_buffer(&mut buf, (width, HEIGHT)).into_drawing_area();
-        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
-        let root = root
-            .titled(title, ("sans-serif", 20))
-            .map_err(|x| e(x.to_string()))?;
+        let root = titled_root(&mut buf, width, title, &e)?;
         let areas = root.split_evenly((1, panels.len().max(1)));
         let y_max = panels
             .iter()
@@ -285,6 +277,19 @@ pub fn histograms(
         root.present().map_err(|x| e(x.to_string()))?;
     }
     write_png(path, &buf, width, HEIGHT)
+}
+
+/// A white drawing area of `width × HEIGHT` over `buf`, under `title`.
+fn titled_root<'b>(
+    buf: &'b mut [u8],
+    width: u32,
+    title: &str,
+    e: &impl Fn(String) -> PlotError,
+) -> Result<DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>, PlotError> {
+    let root = BitMapBackend::with_buffer(buf, (width, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+    root.titled(title, ("sans-serif", 20))
+        .map_err(|x| e(x.to_string()))
 }
 
 fn write_png(path: &Path, rgb: &[u8], w: u32, h: u32) -> Result<(), PlotError> {

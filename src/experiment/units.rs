@@ -225,19 +225,16 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         )?;
         trials_m.push(f.metrics.distance_before_first_failure_m);
     }
+    // The pilot watches the test flights below (takeovers count as failures).
+    let mut watched_flight = |world: &World, cfg: EpisodeConfig, id: &str| {
+        let pilot = Pilot::new(profile.clone(), cfg.seed);
+        tester.fly(world, &scale.test_map, cfg, agent()?, Some(pilot), id)
+    };
     let mut random = Vec::new();
     let mut commands = Vec::new();
     for r in 0..scale.random_starts {
-        let pilot = Pilot::new(profile.clone(), 100 + r as u64);
         let cfg = watched(100 + r as u64, Start::Random, scale.eval_steps);
-        let f = tester.fly(
-            &test,
-            &scale.test_map,
-            cfg,
-            agent()?,
-            Some(pilot),
-            &format!("random{r}"),
-        )?;
+        let f = watched_flight(&test, cfg, &format!("random{r}"))?;
         random.push(f.metrics);
         commands.extend(f.commands);
     }
@@ -248,15 +245,8 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
             ..test_spec.clone()
         });
         let name = format!("{light:?}").to_lowercase();
-        let pilot = Pilot::new(profile.clone(), 200);
-        let f = tester.fly(
-            &world,
-            &scale.test_map,
-            watched(200, Start::RiverStart, scale.eval_steps),
-            agent()?,
-            Some(pilot),
-            &format!("light-{name}"),
-        )?;
+        let cfg = watched(200, Start::RiverStart, scale.eval_steps);
+        let f = watched_flight(&world, cfg, &format!("light-{name}"))?;
         lights.push((name, f.metrics));
     }
     let mut heights = Vec::new();
@@ -264,16 +254,10 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         let mut cfg = watched(300, Start::RiverStart, scale.eval_steps);
         cfg.flight.height_m = h;
         cfg.rules.leave_river_fails = true;
-        let pilot = Pilot::new(profile.clone(), 300);
-        let f = tester.fly(
-            &test,
-            &scale.test_map,
-            cfg,
-            agent()?,
-            Some(pilot),
-            &format!("height-{h}"),
-        )?;
-        heights.push((h, f.metrics));
+        heights.push((
+            h,
+            watched_flight(&test, cfg, &format!("height-{h}"))?.metrics,
+        ));
     }
     let train_spec = resolve(&scale.maps[0])?;
     let on_training = tester.fly(

@@ -59,6 +59,21 @@ struct ChannelInfo {
 }
 
 impl ChannelInfo {
+    /// What the file says of channel `c`, with `messages` counted.
+    fn of(c: &::mcap::Channel<'_>, messages: Option<u64>) -> Self {
+        Self {
+            id: c.id,
+            topic: c.topic.clone(),
+            schema: c
+                .schema
+                .as_ref()
+                .map(|s| s.name.clone())
+                .unwrap_or_default(),
+            encoding: c.message_encoding.clone(),
+            messages,
+        }
+    }
+
     fn describe(&self) -> String {
         let schema = if self.schema.is_empty() {
             "no schema"
@@ -132,17 +147,7 @@ impl McapSource {
         let mut channels: Vec<ChannelInfo> = summary
             .channels
             .values()
-            .map(|c| ChannelInfo {
-                id: c.id,
-                topic: c.topic.clone(),
-                schema: c
-                    .schema
-                    .as_ref()
-                    .map(|s| s.name.clone())
-                    .unwrap_or_default(),
-                encoding: c.message_encoding.clone(),
-                messages: counts.map(|m| m.get(&c.id).copied().unwrap_or(0)),
-            })
+            .map(|c| ChannelInfo::of(c, counts.map(|m| m.get(&c.id).copied().unwrap_or(0))))
             .collect();
         channels.sort_by_key(|c| c.id);
         self.channels = channels;
@@ -156,17 +161,9 @@ impl McapSource {
             match msg {
                 Ok(m) => {
                     let c = &m.channel;
-                    let info = found.entry(c.id).or_insert_with(|| ChannelInfo {
-                        id: c.id,
-                        topic: c.topic.clone(),
-                        schema: c
-                            .schema
-                            .as_ref()
-                            .map(|s| s.name.clone())
-                            .unwrap_or_default(),
-                        encoding: c.message_encoding.clone(),
-                        messages: Some(0),
-                    });
+                    let info = found
+                        .entry(c.id)
+                        .or_insert_with(|| ChannelInfo::of(c, Some(0)));
                     info.messages = info.messages.map(|n| n + 1);
                 }
                 Err(e) => {

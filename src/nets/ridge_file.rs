@@ -11,7 +11,10 @@ use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::ridge::{LambdaScore, RidgeModel};
-use super::weights::{TrainingData, WeightsError, checked_tensor, read_tensors, sidecar_path};
+use super::weights::{
+    TrainingData, WeightsError, checked_tensor, read_sidecar_text, read_tensors, read_weights,
+    sidecar_path,
+};
 use crate::features::FEATURES_PER_FRAME;
 use crate::files::{sha256_file, write_atomically, write_atomically_with};
 
@@ -123,15 +126,7 @@ impl RidgeFile {
     pub fn load(path: impl AsRef<Path>) -> Result<Self, WeightsError> {
         let path = path.as_ref();
         let meta_path = sidecar_path(path);
-        let bytes = std::fs::read(path).map_err(|source| match source.kind() {
-            std::io::ErrorKind::NotFound => WeightsError::Missing {
-                path: path.to_path_buf(),
-            },
-            _ => WeightsError::Io {
-                path: path.to_path_buf(),
-                source,
-            },
-        })?;
+        let bytes = read_weights(path)?;
         let meta = read_meta(path, &meta_path)?;
         let tensors = read_tensors(path, &bytes)?;
         let get = |name: &str, len: usize| -> Result<Vec<f32>, WeightsError> {
@@ -172,16 +167,7 @@ impl RidgeFile {
 
 /// Reads and checks a ridge sidecar: present, JSON, `ridge`, on the features this build gives.
 fn read_meta(weights: &Path, meta_path: &Path) -> Result<RidgeMeta, WeightsError> {
-    let text = std::fs::read_to_string(meta_path).map_err(|source| match source.kind() {
-        std::io::ErrorKind::NotFound => WeightsError::MetadataMissing {
-            weights: weights.to_path_buf(),
-            path: meta_path.to_path_buf(),
-        },
-        _ => WeightsError::Io {
-            path: meta_path.to_path_buf(),
-            source,
-        },
-    })?;
+    let text = read_sidecar_text(weights, meta_path)?;
     let meta: RidgeMeta =
         serde_json::from_str(&text).map_err(|e| WeightsError::MetadataCorrupt {
             path: meta_path.to_path_buf(),

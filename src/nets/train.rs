@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use candle_core::{DType, Device, Tensor, Var};
+use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -105,17 +105,15 @@ pub fn train_vae(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Vec<EpochLoss>, TrainError> {
     let latent = model.net.latent_dim();
-    let vars = model.varmap.all_vars();
     let vae = &model.net;
     let noise = |n: usize, rng: &mut ChaCha8Rng| {
         let v: Vec<f32> = (0..n * latent).map(|_| gaussian(rng)).collect();
         Tensor::from_vec(v, (n, latent), &Device::Cpu)
     };
     let losses = fit(
+        model,
         images.len(),
         cfg,
-        vars,
-        next_epoch(&model.meta.losses),
         progress,
         &mut |idx, rng| {
             let x = net_input::to_batch(images, idx)?;
@@ -145,7 +143,6 @@ pub fn train_e2e(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Vec<EpochLoss>, TrainError> {
     check_labels(images.len(), yaw_rate_dps.len())?;
-    let vars = model.varmap.all_vars();
     let net = &model.net;
     let scale = f64::from(net.output_scale_dps());
     let targets = Tensor::from_slice(yaw_rate_dps, (yaw_rate_dps.len(), 1), &Device::Cpu)?;
@@ -154,10 +151,9 @@ pub fn train_e2e(
         ((pred - y)? / scale)?.sqr()?.mean_all()
     };
     let losses = fit(
+        model,
         images.len(),
         cfg,
-        vars,
-        next_epoch(&model.meta.losses),
         progress,
         &mut |idx, rng| {
             let pred = net.forward_train(&net_input::to_batch(images, idx)?, rng)?;
@@ -204,7 +200,6 @@ pub fn train_head_on_latents(
 ) -> Result<Vec<EpochLoss>, TrainError> {
     let n = latents.dim(0)?;
     check_labels(n, yaw_rate_dps.len())?;
-    let vars = model.varmap.all_vars();
     let head = &model.net;
     let scale = f64::from(head.output_scale_dps());
     let targets = Tensor::from_slice(yaw_rate_dps, (yaw_rate_dps.len(), 1), &Device::Cpu)?;
@@ -216,10 +211,9 @@ pub fn train_head_on_latents(
             .mean_all()
     };
     let losses = fit(
+        model,
         n,
         cfg,
-        vars,
-        next_epoch(&model.meta.losses),
         progress,
         &mut |idx, _| {
             Ok(BatchLoss {
@@ -258,11 +252,10 @@ pub fn encode_latents(vae: &Model<BetaVae>, images: &[Frame]) -> candle_core::Re
 /// The shared loop: split, then per epoch shuffle, step each minibatch, evaluate the
 /// holdout. `batch_loss` runs in training mode; `eval_loss` gives a minibatch's mean loss
 /// in evaluation mode.
-fn fit(
+fn fit<N: Network>(
+    model: &Model<N>,
     n: usize,
     cfg: &TrainConfig,
-    vars: Vec<Var>,
-    first_epoch: usize,
     progress: &mut dyn FnMut(&Progress),
     batch_loss: &mut dyn FnMut(&[usize], &mut ChaCha8Rng) -> candle_core::Result<BatchLoss>,
     eval_loss: &mut dyn FnMut(&[usize]) -> candle_core::Result<f32>,
@@ -290,7 +283,8 @@ fn fit(
         weight_decay: cfg.weight_decay,
         ..ParamsAdamW::default()
     };
-    let mut opt = AdamW::new(vars, params)?;
+    let first_epoch = next_epoch(&model.meta.losses);
+    let mut opt = AdamW::new(model.varmap.all_vars(), params)?;
     let batches = train.len().div_ceil(cfg.batch_size);
     let mut images = 0;
     let mut losses = Vec::with_capacity(cfg.epochs);

@@ -264,15 +264,7 @@ impl<N: Network> Model<N> {
     /// holds nothing else.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, WeightsError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|source| match source.kind() {
-            std::io::ErrorKind::NotFound => WeightsError::Missing {
-                path: path.to_path_buf(),
-            },
-            _ => WeightsError::Io {
-                path: path.to_path_buf(),
-                source,
-            },
-        })?;
+        let bytes = read_weights(path)?;
         let meta_path = sidecar_path(path);
         let sidecar: SidecarIn<N::Config> = read_sidecar(path, &meta_path, N::ARCHITECTURE)?;
         let expected_input = N::input_normalisation(&sidecar.config);
@@ -343,6 +335,19 @@ impl<N: Network> Model<N> {
     }
 }
 
+/// The bytes of the weights file `path`.
+pub(crate) fn read_weights(path: &Path) -> Result<Vec<u8>, WeightsError> {
+    std::fs::read(path).map_err(|source| match source.kind() {
+        std::io::ErrorKind::NotFound => WeightsError::Missing {
+            path: path.to_path_buf(),
+        },
+        _ => WeightsError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+    })
+}
+
 /// The tensors of the safetensors file `path`, read as `bytes`.
 pub(crate) fn read_tensors(
     path: &Path,
@@ -390,6 +395,20 @@ pub fn sidecar_path(weights: &Path) -> PathBuf {
     weights.with_extension("json")
 }
 
+/// The text of the sidecar `meta_path` of the weights file `weights`.
+pub(crate) fn read_sidecar_text(weights: &Path, meta_path: &Path) -> Result<String, WeightsError> {
+    std::fs::read_to_string(meta_path).map_err(|source| match source.kind() {
+        std::io::ErrorKind::NotFound => WeightsError::MetadataMissing {
+            weights: weights.to_path_buf(),
+            path: meta_path.to_path_buf(),
+        },
+        _ => WeightsError::Io {
+            path: meta_path.to_path_buf(),
+            source,
+        },
+    })
+}
+
 /// Reads and checks a metadata sidecar: present, JSON, of `architecture`, complete.
 fn read_sidecar<C: DeserializeOwned>(
     weights: &Path,
@@ -400,16 +419,7 @@ fn read_sidecar<C: DeserializeOwned>(
         path: meta_path.to_path_buf(),
         reason,
     };
-    let text = std::fs::read_to_string(meta_path).map_err(|source| match source.kind() {
-        std::io::ErrorKind::NotFound => WeightsError::MetadataMissing {
-            weights: weights.to_path_buf(),
-            path: meta_path.to_path_buf(),
-        },
-        _ => WeightsError::Io {
-            path: meta_path.to_path_buf(),
-            source,
-        },
-    })?;
+    let text = read_sidecar_text(weights, meta_path)?;
     let value: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| corrupt(e.to_string()))?;
     let found = value
