@@ -161,14 +161,28 @@ pub fn read_chunk(path: &Path) -> Result<Chunk, DatasetError> {
         path: path.to_path_buf(),
         source,
     })?;
+    // The checksum first: nothing of a file that was altered (or cut) is trusted.
+    let body_end = bytes.len().saturating_sub(32);
     let mut r = Reader {
         path,
-        bytes: &bytes,
+        bytes: &bytes[..body_end],
         at: 0,
     };
-    if r.take(MAGIC.len(), "the magic bytes")? != MAGIC {
+    let n = bytes.len().min(MAGIC.len());
+    if bytes[..n] != MAGIC[..n] {
         return Err(r.corrupt(0, "not a rivernav data set chunk (wrong magic bytes)"));
     }
+    if bytes.len() < MAGIC.len() + 32 {
+        let what = format!("truncated (file is {} bytes)", bytes.len());
+        return Err(r.corrupt(bytes.len() as u64, &what));
+    }
+    if Sha256::digest(&bytes[..body_end])[..] != bytes[body_end..] {
+        return Err(r.corrupt(
+            body_end as u64,
+            "checksum mismatch: the file was altered or truncated",
+        ));
+    }
+    r.take(MAGIC.len(), "the magic bytes")?;
     let len = u64::from_le_bytes(r.array("the header length")?) as usize;
     let header_at = r.at;
     let header: ChunkHeader = serde_json::from_slice(r.take(len, "the header")?)
@@ -186,7 +200,11 @@ pub fn read_chunk(path: &Path) -> Result<Chunk, DatasetError> {
         let png_at = r.at;
         let image = decode_png(r.take(png_len, &what)?)
             .map_err(|e| r.corrupt(png_at as u64, &format!("{what}: bad image: {e}")))?;
-        let raw = r.take(header.feature_len * 4, &what)?;
+        let feature_bytes = header
+            .feature_len
+            .checked_mul(4)
+            .ok_or_else(|| r.corrupt(header_at, "a feature length beyond any file"))?;
+        let raw = r.take(feature_bytes, &what)?;
         let features = raw
             .chunks_exact(4)
             .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
@@ -197,13 +215,8 @@ pub fn read_chunk(path: &Path) -> Result<Chunk, DatasetError> {
             features,
         });
     }
-    let body_end = r.at;
-    let stored: [u8; 32] = r.array("the checksum")?;
-    if r.at != bytes.len() {
-        return Err(r.corrupt(r.at as u64, "unexpected bytes after the checksum"));
-    }
-    if Sha256::digest(&bytes[..body_end])[..] != stored[..] {
-        return Err(r.corrupt(body_end as u64, "checksum mismatch (the file was altered)"));
+    if r.at != body_end {
+        return Err(r.corrupt(r.at as u64, "unexpected bytes after the last sample"));
     }
     Ok(Chunk { header, samples })
 }
@@ -264,8 +277,16 @@ fn encode_png(f: &Frame) -> std::io::Result<Vec<u8>> {
     Ok(out)
 }
 
-fn decode_png(bytes: &[u8]) -> Result<Frame, image::ImageError> {
-    let img = image::load_from_memory_with_format(bytes, image::ImageFormat::Png)?.to_rgb8();
+/// A 64×64 network input from its PNG; any other size is refused before it is decoded.
+fn decode_png(bytes: &[u8]) -> Result<Frame, String> {
+    let px = crate::camera::NETWORK_INPUT_PX;
+    let mut reader =
+        image::ImageReader::with_format(std::io::Cursor::new(bytes), image::ImageFormat::Png);
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(px);
+    limits.max_image_height = Some(px);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| e.to_string())?.to_rgb8();
     Ok(Frame {
         width: img.width(),
         height: img.height(),
@@ -353,5 +374,31 @@ mod tests {
         fs::write(&path, b"not a chunk at all, just some text").unwrap();
         let err = read_chunk(&path).unwrap_err().to_string();
         assert!(err.contains("magic"), "{err}");
+    }
+
+    #[test]
+    fn a_crafted_header_with_a_valid_checksum_is_refused_not_trusted() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = chunk_path(dir.path(), 0, "map3");
+        let samples: Vec<_> = (0..1).map(|i| sample(i, 3)).collect();
+        let mut h = header(&samples, 3);
+        // A feature length whose byte count overflows, checksummed like a real chunk.
+        h.feature_len = usize::MAX / 2;
+        let json = serde_json::to_vec(&h).unwrap();
+        let png = encode_png(&samples[0].image).unwrap();
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&(json.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&json);
+        bytes.extend_from_slice(&(png.len() as u32).to_le_bytes());
+        bytes.extend_from_slice(&png);
+        let hash = Sha256::digest(&bytes);
+        bytes.extend_from_slice(&hash);
+        fs::create_dir_all(path.parent().unwrap()).unwrap();
+        fs::write(&path, &bytes).unwrap();
+        let err = read_chunk(&path).unwrap_err().to_string();
+        assert!(
+            err.contains("map3.rnds") && err.contains("feature length"),
+            "{err}"
+        );
     }
 }

@@ -160,8 +160,27 @@ impl FromStr for MapSpec {
         let difficulty = parse_named(&Difficulty::ALL, Difficulty::name, &first)
             .ok_or_else(|| err(format!("unknown difficulty '{first}'")))?;
         let mut spec = MapSpec::new(difficulty, 0);
+        let mut given: Vec<&str> = Vec::new();
         for part in parts {
             let part = part.trim().to_lowercase();
+            // Which of the spec's parts this one sets; each may be given once.
+            let kind = if part.starts_with("seed=") {
+                "seed"
+            } else if part.starts_with("len=") {
+                "length"
+            } else if parse_named(&Theme::ALL, Theme::name, &part).is_some() {
+                "theme"
+            } else if parse_named(&Light::ALL, Light::name, &part).is_some() {
+                "light"
+            } else {
+                ""
+            };
+            if !kind.is_empty() {
+                if given.contains(&kind) {
+                    return Err(err(format!("the {kind} is given twice ('{part}' again)")));
+                }
+                given.push(kind);
+            }
             if let Some(v) = part.strip_prefix("seed=") {
                 spec.seed = v
                     .parse()
@@ -206,5 +225,19 @@ mod tests {
         assert!("easy:purple".parse::<MapSpec>().is_err());
         assert!("easy:seed=x".parse::<MapSpec>().is_err());
         assert!("easy:len=5".parse::<MapSpec>().is_err());
+    }
+
+    #[test]
+    fn refuses_a_part_given_twice_and_names_it() {
+        for (spec, what) in [
+            ("hard:dark:bright", "light"),
+            ("easy:autumn:summer", "theme"),
+            ("medium:seed=1:seed=2", "seed"),
+            ("easy:len=100:len=200", "length"),
+        ] {
+            let e = spec.parse::<MapSpec>().expect_err(spec).to_string();
+            assert!(e.contains(what) && e.contains("twice"), "{spec}: {e}");
+        }
+        assert!("hard:autumn:dark:seed=3:len=120".parse::<MapSpec>().is_ok());
     }
 }
