@@ -30,6 +30,11 @@ fi
 chroot "$root" id ci >/dev/null 2>&1 || chroot "$root" useradd -m -s /bin/bash ci
 echo 'ci ALL=(ALL) NOPASSWD:ALL' > "$root/etc/sudoers.d/ci"
 cp /etc/resolv.conf "$root/etc/resolv.conf"
+# This machine's own certificate authorities (a proxy's, say), so that the root reaches
+# the same registries; ca-certificates, which .ci/run installs, takes them in.
+mkdir -p "$root/usr/local/share/ca-certificates"
+cp /usr/local/share/ca-certificates/*.crt "$root/usr/local/share/ca-certificates/" 2>/dev/null || true
+[ -x "$root/usr/sbin/update-ca-certificates" ] && chroot "$root" update-ca-certificates >/dev/null
 
 # The toolchain, read only, at the same path inside; a fresh clone owned by the user.
 mkdir -p "$root/opt/toolchain" "$root/proc" "$root/dev"
