@@ -47,7 +47,7 @@ rm -rf "$root/home/ci/rivernav"
 git clone -q "$project" "$root/home/ci/rivernav"
 mkdir -p "$root/home/ci/shared"
 cp -r "$project/../shared/." "$root/home/ci/shared/" 2>/dev/null || true
-chroot "$root" chown -R ci:ci /home/ci
+chroot "$root" sh -c 'chown -R ci:ci ~ci'
 
 echo "running .ci/run in $root (log: $root/ci.log)"
 chroot "$root" su - ci -c "export PATH=/opt/toolchain/bin:\$PATH CI=true; cd rivernav && bash .ci/run" \
