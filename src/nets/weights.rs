@@ -118,12 +118,13 @@ pub enum WeightsError {
         source: std::io::Error,
     },
     /// The weights file is not a readable safetensors file (truncated, say).
-    #[error("{}: corrupt safetensors file: {reason}", path.display())]
+    #[error("{}: corrupt safetensors file", path.display())]
     Corrupt {
         /// The file.
         path: PathBuf,
         /// What the parser said.
-        reason: String,
+        #[source]
+        source: candle_core::Error,
     },
     /// A tensor the network needs is not in the file.
     #[error("{}: tensor `{tensor}` is missing", path.display())]
@@ -353,9 +354,11 @@ pub(crate) fn read_tensors(
     path: &Path,
     bytes: &[u8],
 ) -> Result<std::collections::HashMap<String, Tensor>, WeightsError> {
-    candle_core::safetensors::load_buffer(bytes, &Device::Cpu).map_err(|e| WeightsError::Corrupt {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
+    candle_core::safetensors::load_buffer(bytes, &Device::Cpu).map_err(|source| {
+        WeightsError::Corrupt {
+            path: path.to_path_buf(),
+            source,
+        }
     })
 }
 
