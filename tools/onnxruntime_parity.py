@@ -2,7 +2,7 @@
 """Side-by-side batch-1 timing of rivernav's two networks against onnxruntime (issue 4).
 
 Builds ONNX graphs of the shipped ResNet-8 and β-VAE encoder + MLP head from the weights in
-assets/ (the same layers as src/policy/resnet8.rs, vae.rs, mlp_head.rs, evaluation mode),
+assets/ (the same layers as src/nets/resnet8.rs, vae.rs, mlp_head.rs, evaluation mode),
 times them on onnxruntime's CPU provider at batch 1 on one and on two threads, then runs
 `rivernav bench controllers --json` (release) and prints both, with the ratio.
 
