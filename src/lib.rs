@@ -12,6 +12,7 @@ pub mod bench;
 pub mod camera;
 pub mod dagger;
 pub mod episode;
+pub mod errors;
 pub mod eval;
 pub mod experiment;
 pub mod failure;

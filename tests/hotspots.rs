@@ -190,6 +190,10 @@ fn each_cause_comes_from_its_scene_and_hotspots_counts_what_the_flights_recorded
         report.failures.len()
     );
 
+    // A foreign file and a symlink loop in the folder are reported and passed over.
+    std::fs::write(dir.path().join("junk.rrd"), b"not a recording").unwrap();
+    std::os::unix::fs::symlink(dir.path(), dir.path().join("loop")).unwrap();
+
     // The command writes a laid-out recording with the lead-up frames.
     let out = dir.path().join("out").join("hot.rrd");
     std::fs::create_dir_all(out.parent().unwrap()).unwrap();
@@ -207,6 +211,11 @@ fn each_cause_comes_from_its_scene_and_hotspots_counts_what_the_flights_recorded
         run.status.success(),
         "{}",
         String::from_utf8_lossy(&run.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("junk.rrd") && stderr.contains("left out"),
+        "{stderr}"
     );
     let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(json["flights"], 4);

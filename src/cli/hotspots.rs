@@ -45,6 +45,9 @@ pub fn run(a: &HotspotsArgs) -> anyhow::Result<()> {
     )?;
     report.write(&file.stream)?;
     let out = file.finish()?;
+    for s in &report.unreadable {
+        eprintln!("warning: left out {s}");
+    }
     for s in &report.skipped {
         eprintln!("warning: left out {s}: the recording holds no outcome (cut short?)");
     }

@@ -14,6 +14,7 @@ use rerun::{
 use serde::Serialize;
 
 use super::read::{ReadError, Recording};
+use crate::errors::error_chain;
 use crate::failure::{Failure, FailureCause, TAGS};
 use crate::record::{RecordError, map_xy, schema};
 use crate::world::World;
@@ -66,6 +67,9 @@ pub struct HotspotReport {
     pub flights: usize,
     /// Flights left out (no stored outcome: a recording cut short), as `file: flight`.
     pub skipped: Vec<String>,
+    /// Files left out because they could not be read (not a rivernav recording, damaged
+    /// from the start), as `file: why`.
+    pub unreadable: Vec<String>,
     /// Every failure.
     pub failures: Vec<FoundFailure>,
     /// Failures per tag.
@@ -92,9 +96,12 @@ pub enum HotspotError {
         "no flight recordings (.rrd) found in {0}: pass .rrd files or folders that hold them (e.g. a `rivernav dagger --record` run)"
     )]
     NoFlights(String),
-    /// A recording could not be read.
+    /// A recording read before could not be read again (to draw its frames).
     #[error(transparent)]
     Read(#[from] ReadError),
+    /// None of the recordings could be read.
+    #[error("none of the {} recordings could be read; the first: {}", .0.len(), .0.first().map_or("", String::as_str))]
+    NoneReadable(Vec<String>),
     /// A folder could not be listed.
     #[error("cannot list '{}'", path.display())]
     List {
@@ -115,9 +122,17 @@ impl From<rerun::RecordingStreamError> for HotspotError {
     }
 }
 
-/// The `.rrd` files among `paths`: files as given, folders searched recursively.
+/// The `.rrd` files among `paths`: files as given, folders searched recursively (each
+/// folder once, so that a symlink loop ends).
 pub fn find_recordings(paths: &[PathBuf]) -> Result<Vec<PathBuf>, HotspotError> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), HotspotError> {
+    fn walk(
+        dir: &Path,
+        seen: &mut std::collections::HashSet<PathBuf>,
+        out: &mut Vec<PathBuf>,
+    ) -> Result<(), HotspotError> {
+        if !seen.insert(std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())) {
+            return Ok(());
+        }
         let list = |source: std::io::Error| HotspotError::List {
             path: dir.to_path_buf(),
             source,
@@ -130,17 +145,17 @@ pub fn find_recordings(paths: &[PathBuf]) -> Result<Vec<PathBuf>, HotspotError> 
         entries.sort();
         for p in entries {
             if p.is_dir() {
-                walk(&p, out)?;
+                walk(&p, seen, out)?;
             } else if p.extension().is_some_and(|e| e == "rrd") {
                 out.push(p);
             }
         }
         Ok(())
     }
-    let mut out = Vec::new();
+    let (mut out, mut seen) = (Vec::new(), std::collections::HashSet::new());
     for p in paths {
         if p.is_dir() {
-            walk(p, &mut out)?;
+            walk(p, &mut seen, &mut out)?;
         } else if p.exists() {
             out.push(p.clone());
         } else {
@@ -160,6 +175,7 @@ pub fn analyse(
         files: files.len(),
         flights: 0,
         skipped: Vec::new(),
+        unreadable: Vec::new(),
         failures: Vec::new(),
         by_tag: BTreeMap::new(),
         by_flown_by: BTreeMap::new(),
@@ -168,7 +184,14 @@ pub fn analyse(
         specs: BTreeMap::new(),
     };
     for file in files {
-        let rec = Recording::read(file)?;
+        let rec = match Recording::read(file) {
+            Ok(rec) => rec,
+            Err(e) => {
+                report.unreadable.push(error_chain(&e));
+                on_file(file);
+                continue;
+            }
+        };
         for id in rec.flight_ids() {
             let (Some(summary), Some(meta)) = (rec.summary(&id), rec.flight_meta(&id)) else {
                 report.skipped.push(format!("{}: {id}", file.display()));
@@ -212,6 +235,9 @@ pub fn analyse(
             }
         }
         on_file(file);
+    }
+    if report.flights == 0 && !report.unreadable.is_empty() {
+        return Err(HotspotError::NoneReadable(report.unreadable));
     }
     if report.flights == 0 {
         let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
@@ -495,6 +521,12 @@ impl HotspotReport {
             s.push_str(&format!(
                 " ({} flights without a stored outcome left out)",
                 self.skipped.len()
+            ));
+        }
+        if !self.unreadable.is_empty() {
+            s.push_str(&format!(
+                " ({} unreadable files left out)",
+                self.unreadable.len()
             ));
         }
         s.push_str(".\n\nBar charts list the causes in this order: ");

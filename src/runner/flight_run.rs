@@ -8,6 +8,7 @@ use std::time::Instant;
 use super::hook::{HookError, StepHook, StepView};
 use super::recording::RecordInto;
 use crate::episode::{Episode, EpisodeConfig, FlightMeta, FlightMetrics, MetricsBuilder, Summary};
+use crate::errors::error_chain;
 use crate::observation::{Sensor, SensorError};
 use crate::pilot::Pilot;
 use crate::policy::{Controller, Loaded};
@@ -255,16 +256,4 @@ impl<'a> FlightRun<'a> {
             recording,
         })
     }
-}
-
-/// An error and its sources, as one line.
-fn error_chain(err: &dyn std::error::Error) -> String {
-    let mut text = err.to_string();
-    let mut source = err.source();
-    while let Some(s) = source {
-        text.push_str(": ");
-        text.push_str(&s.to_string());
-        source = s.source();
-    }
-    text
 }
