@@ -2,30 +2,41 @@
 //! writes a screenshot and exits 0.
 #![cfg(feature = "viewer")]
 
+use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
-use std::time::Duration;
 
 /// A private X server for the test, stopped when dropped.
 struct Xvfb(Child, String);
 
 impl Xvfb {
+    /// Starts Xvfb on a free display it picks itself (`-displayfd`), and returns once it
+    /// has said which: it writes the number only when it accepts connections.
     fn start() -> Self {
-        let display = format!(":{}", 90 + std::process::id() % 100);
-        let child = Command::new("Xvfb")
+        let mut child = Command::new("Xvfb")
             .args([
-                display.as_str(),
+                "-displayfd",
+                "1",
                 "-screen",
                 "0",
                 "1600x1000x24",
                 "-nolisten",
                 "tcp",
             ])
-            .stdout(Stdio::null())
+            .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
             .expect("Xvfb must be installed (Debian package xvfb; .ci/run installs it)");
-        std::thread::sleep(Duration::from_millis(800));
-        Xvfb(child, display)
+        let mut line = String::new();
+        let stdout = child.stdout.take().expect("Xvfb's stdout is piped");
+        BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("Xvfb says its display");
+        let number = line.trim();
+        assert!(
+            !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()),
+            "Xvfb did not start (it said '{number}')"
+        );
+        Xvfb(child, format!(":{number}"))
     }
 }
 
