@@ -144,12 +144,13 @@ fn a_killed_run_resumes_without_losing_or_duplicating_samples() {
         String::from_utf8_lossy(&ok.stderr)
     );
 
-    // Kill the run again and again, at different delays after a commit.
+    // Kill the run as soon as each unit is committed, until it finishes: every round
+    // makes one unit of progress and is then killed inside the next, whatever the machine's
+    // speed, so the number of kills is the number of units less one.
     let cut = dir.path().join("cut");
-    let delays = [0_u64, 120, 350, 40, 600, 10, 250];
     let mut kills = 0;
     for round in 0.. {
-        assert!(round < 40, "the run never finished");
+        assert!(round < 60, "the run never finished");
         let before = committed(&cut);
         let mut child = bin()
             .args(dagger_args(&cut))
@@ -158,29 +159,29 @@ fn a_killed_run_resumes_without_losing_or_duplicating_samples() {
             .spawn()
             .unwrap();
         let started = Instant::now();
-        let status = loop {
+        let exited = loop {
             if let Some(s) = child.try_wait().unwrap() {
                 break Some(s);
             }
             if committed(&cut) > before {
-                std::thread::sleep(Duration::from_millis(delays[round % delays.len()]));
                 break None;
             }
             assert!(started.elapsed() < Duration::from_secs(300), "no progress");
-            std::thread::sleep(Duration::from_millis(5));
+            std::thread::sleep(Duration::from_millis(2));
         };
-        match status {
+        // A run that ended by itself must have succeeded, and then the run is complete.
+        let exited = exited.or_else(|| {
+            let _ = child.kill();
+            let s = child.wait().unwrap();
+            // Killed: no exit code. Exited between the commit and the kill: its own status.
+            s.code().map(|_| s)
+        });
+        match exited {
             Some(s) => {
-                assert!(s.success(), "the resumed run failed");
+                assert!(s.success(), "the resumed run failed: {s}");
                 break;
             }
-            None => {
-                if child.try_wait().unwrap().is_none() {
-                    kills += 1;
-                }
-                let _ = child.kill();
-                let _ = child.wait();
-            }
+            None => kills += 1,
         }
     }
     assert!(kills >= 3, "only {kills} kills landed");
