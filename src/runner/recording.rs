@@ -12,6 +12,9 @@ use crate::policy::Views;
 use crate::record::{FlightFile, FlightFileSpec, FlightRecorder, RecordError};
 use crate::world::World;
 
+/// The longer side of the top-down map beneath a recording's map view, pixels.
+pub(super) const TOPDOWN_PX: u32 = 2048;
+
 /// Where a flight is recorded.
 pub enum RecordInto<'a> {
     /// Into an open recording (a comparison's flights share one; the caller lays it out
@@ -50,7 +53,7 @@ impl<'a> RecordInto<'a> {
         Ok(RecordInto::File {
             path,
             id: id.to_string(),
-            topdown: camera.topdown(world, 2048)?,
+            topdown: camera.topdown(world, TOPDOWN_PX)?,
             hfov_deg: camera.params().hfov_deg,
         })
     }

@@ -8,7 +8,7 @@ use rerun::RecordingStream;
 
 use super::flight_run::{FlightRun, Flown, RunError};
 use super::hook::StepHook;
-use super::recording::RecordInto;
+use super::recording::{RecordInto, TOPDOWN_PX};
 use crate::camera::{Camera, CameraError, CameraParams};
 use crate::episode::EpisodeConfig;
 use crate::pilot::{Pilot, PilotProfile};
@@ -57,7 +57,7 @@ impl Scenario {
 
     /// Logs the map, with its rendered top-down view, into a recording.
     pub fn log_map(&self, stream: &RecordingStream) -> Result<(), RunError> {
-        let topdown = self.camera()?.topdown(&self.world, 2048)?;
+        let topdown = self.camera()?.topdown(&self.world, TOPDOWN_PX)?;
         log_map(stream, &self.world, Some(&topdown)).map_err(RecordError::from)?;
         Ok(())
     }
