@@ -36,9 +36,27 @@ fn stats(times_ms: &[f64]) -> BenchStats {
     }
 }
 
+/// Times `calls` calls of `f(i)` (`i` counting on from the `warmup` untimed calls before
+/// them), ms per call.
+fn per_call<E>(
+    warmup: usize,
+    calls: usize,
+    mut f: impl FnMut(usize) -> Result<(), E>,
+) -> Result<BenchStats, E> {
+    let mut times_ms = Vec::with_capacity(calls);
+    for i in 0..warmup + calls {
+        let start = Instant::now();
+        f(i)?;
+        if i >= warmup {
+            times_ms.push(start.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(stats(&times_ms))
+}
+
 /// Times `iterations` commands of `controller` on `frames` in turn, after a few untimed
 /// ones; runs on the calling thread (the controller's own thread setting applies).
-pub fn bench_controller(
+fn bench_controller(
     controller: &mut dyn Controller,
     frames: &[Frame],
     iterations: usize,
@@ -46,21 +64,15 @@ pub fn bench_controller(
     if frames.is_empty() {
         return stats(&[]);
     }
-    let observe = |i: usize| Observation {
-        t_s: 0.1 * i as f32,
-        frame: Some(&frames[i % frames.len()]),
-    };
-    for i in 0..5 {
-        std::hint::black_box(controller.command(&observe(i)));
-    }
-    let times_ms: Vec<f64> = (0..iterations)
-        .map(|i| {
-            let start = Instant::now();
-            std::hint::black_box(controller.command(&observe(i)));
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    stats(&times_ms)
+    let Ok(timed) = per_call(5, iterations, |i| {
+        let obs = Observation {
+            t_s: 0.1 * i as f32,
+            frame: Some(&frames[i % frames.len()]),
+        };
+        std::hint::black_box(controller.command(&obs));
+        Ok::<(), std::convert::Infallible>(())
+    });
+    timed
 }
 
 /// For comparison: the same two networks through stock candle at batch 1 (`forward` on a
@@ -72,15 +84,10 @@ fn bench_candle_ms(iterations: usize) -> candle_core::Result<(BenchStats, BenchS
     let vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
     let head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 0)?;
     let time = |f: &dyn Fn(&Frame) -> candle_core::Result<f32>| {
-        let mut times_ms = Vec::with_capacity(iterations);
-        for i in 0..iterations + 5 {
-            let start = Instant::now();
+        per_call(5, iterations, |i| {
             std::hint::black_box(f(&frames[i % frames.len()])?);
-            if i >= 5 {
-                times_ms.push(start.elapsed().as_secs_f64() * 1e3);
-            }
-        }
-        candle_core::Result::Ok(stats(&times_ms))
+            Ok::<(), candle_core::Error>(())
+        })
     };
     let first = |t: candle_core::Tensor| -> candle_core::Result<f32> {
         t.flatten_all()?
@@ -149,15 +156,11 @@ fn bench_features_ms(frames: usize, threads: usize) -> BenchStats {
     let sequence = synthetic_frames();
     let mut extractor = FeatureExtractor::default();
     extractor.set_threads(threads);
-    extractor.extract(&sequence[0]);
-    let times_ms: Vec<f64> = (0..frames)
-        .map(|i| {
-            let start = Instant::now();
-            std::hint::black_box(extractor.extract(&sequence[(i + 1) % sequence.len()]));
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    stats(&times_ms)
+    let Ok(timed) = per_call(1, frames, |i| {
+        std::hint::black_box(extractor.extract(&sequence[i % sequence.len()]));
+        Ok::<(), std::convert::Infallible>(())
+    });
+    timed
 }
 
 /// One controller on one thread setting.

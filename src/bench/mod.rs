@@ -10,8 +10,8 @@ mod sim;
 
 pub use camera::{CameraBench, bench_camera};
 pub use controllers::{
-    BenchStats, ControllerBench, ControllersBench, TrainingThroughput, bench_controller,
-    bench_controllers, bench_training,
+    BenchStats, ControllerBench, ControllersBench, TrainingThroughput, bench_controllers,
+    bench_training,
 };
 pub use dagger::{DaggerBenchRow, bench_dagger};
 pub use record::{RecordBench, bench_record};

@@ -287,7 +287,7 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
 }
 
 /// What an evaluation flight gave.
-struct Flown {
+struct TestFlight {
     metrics: FlightMetrics,
     /// `(pilot, agent)` commands of the steps where both spoke, deg/s.
     commands: Vec<[f32; 2]>,
@@ -313,7 +313,7 @@ impl Tester<'_> {
         agent: Box<dyn Controller>,
         pilot: Option<Pilot>,
         id: &str,
-    ) -> Result<Flown, DaggerError> {
+    ) -> Result<TestFlight, DaggerError> {
         let name = agent.name().to_string();
         let recording = match &self.record_dir {
             Some(dir) => Some(RecordInto::file(
@@ -349,7 +349,7 @@ impl Tester<'_> {
             run = run.record(r);
         }
         let flown = run.run()?;
-        Ok(Flown {
+        Ok(TestFlight {
             metrics: flown.metrics,
             commands,
             positions,
