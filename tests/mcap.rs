@@ -701,6 +701,42 @@ fn cut_and_corrupt_files_are_replayed_up_to_the_cut_or_refused() {
     let empty = dir.path().join("empty.mcap");
     std::fs::write(&empty, b"").unwrap();
     refused(&empty, &["not a readable MCAP file"]);
+    // A chunk that claims 4 GB once decompressed: refused before anything that size is held.
+    let huge = dir.path().join("huge.mcap");
+    std::fs::write(&huge, chunk_claiming(4 << 30)).unwrap();
+    refused(
+        &huge,
+        &["not a readable MCAP file", "exceeds limit", "4294967296"],
+    );
+}
+
+/// An MCAP file whose one zstd chunk claims `uncompressed` bytes.
+fn chunk_claiming(uncompressed: u64) -> Vec<u8> {
+    fn string(body: &mut Vec<u8>, s: &str) {
+        body.extend((s.len() as u32).to_le_bytes());
+        body.extend(s.as_bytes());
+    }
+    fn record(out: &mut Vec<u8>, opcode: u8, body: &[u8]) {
+        out.push(opcode);
+        out.extend((body.len() as u64).to_le_bytes());
+        out.extend(body);
+    }
+    let mut out = mcap::MAGIC.to_vec();
+    let mut header = Vec::new();
+    string(&mut header, "");
+    string(&mut header, "crafted");
+    record(&mut out, 0x01, &header);
+    let mut chunk = Vec::new();
+    chunk.extend(0u64.to_le_bytes());
+    chunk.extend(1u64.to_le_bytes());
+    chunk.extend(uncompressed.to_le_bytes());
+    // A CRC, so the chunk is checked whole (and its size first) before its messages.
+    chunk.extend(1u32.to_le_bytes());
+    string(&mut chunk, "zstd");
+    chunk.extend(16u64.to_le_bytes());
+    chunk.extend([0x28, 0xb5, 0x2f, 0xfd].iter().chain([0u8; 12].iter()));
+    record(&mut out, 0x06, &chunk);
+    out
 }
 
 #[test]

@@ -1,8 +1,17 @@
 //! An MCAP file to replay: its channels, its image topics, and the messages of one topic.
-//! Read with the `mcap` crate (the version rerun's importer uses, zstd and lz4 chunks).
+//! Read with the `mcap` crate's sans-io readers (the version rerun's importer uses, zstd and
+//! lz4 chunks), from disk piece by piece.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+
+use ::mcap::records::Record;
+use ::mcap::sans_io::{
+    LinearReadEvent, LinearReader, LinearReaderOptions, SummaryReadEvent, SummaryReader,
+    SummaryReaderOptions,
+};
 
 use super::McapError;
 
@@ -99,10 +108,17 @@ pub struct ImageTopic {
     channel_ids: Vec<u16>,
 }
 
-/// An MCAP file read into memory, with its channels.
+/// The largest record (or decompressed chunk) rivernav reads from an MCAP file: a file that
+/// claims more is refused before anything that size is allocated.
+pub const RECORD_LIMIT: usize = 256 << 20;
+
+/// How much of the file is read from disk at a time.
+const READ_SIZE: usize = 1 << 20;
+
+/// An MCAP file to replay, with its channels. Its messages are read from disk as they are
+/// needed, in bounded memory whatever the file's size.
 pub struct McapSource {
     path: PathBuf,
-    bytes: Vec<u8>,
     channels: Vec<ChannelInfo>,
     /// Set when the file has no readable summary (it was cut short, or its end is damaged):
     /// its channels were then found by reading it through, up to the damage.
@@ -110,29 +126,28 @@ pub struct McapSource {
 }
 
 impl McapSource {
-    /// Reads `path` and its channels (from the summary, or by reading it through when it has
-    /// none).
+    /// Opens `path` and reads its channels (from the summary, or by reading it through when it
+    /// has none).
     pub fn open(path: &Path) -> Result<Self, McapError> {
-        let bytes = std::fs::read(path).map_err(|source| McapError::Open {
+        let open_error = |source| McapError::Open {
             path: path.to_path_buf(),
             source,
-        })?;
-        let corrupt = |reason: String| McapError::Corrupt {
-            path: path.to_path_buf(),
-            reason,
         };
-        if !bytes.starts_with(::mcap::MAGIC) {
-            return Err(corrupt(
-                "it does not begin with the MCAP magic bytes".into(),
-            ));
+        let mut file = File::open(path).map_err(open_error)?;
+        let mut magic = [0u8; 8];
+        let starts = file.read_exact(&mut magic).is_ok() && magic.starts_with(::mcap::MAGIC);
+        if !starts {
+            return Err(McapError::Corrupt {
+                path: path.to_path_buf(),
+                reason: "it does not begin with the MCAP magic bytes".into(),
+            });
         }
         let mut source = Self {
             path: path.to_path_buf(),
-            bytes,
             channels: Vec::new(),
             truncated: None,
         };
-        match ::mcap::Summary::read(&source.bytes) {
+        match read_summary(&mut file) {
             Ok(Some(summary)) => source.channels_from_summary(&summary),
             Ok(None) => source.scan_channels("it has no summary (it may have been cut short)")?,
             Err(e) => source.scan_channels(&format!(
@@ -155,24 +170,19 @@ impl McapSource {
 
     /// Finds the channels by reading every message up to the first damage.
     fn scan_channels(&mut self, why: &str) -> Result<(), McapError> {
-        let mut found: BTreeMap<u16, ChannelInfo> = BTreeMap::new();
+        let mut counts: BTreeMap<u16, u64> = BTreeMap::new();
+        let mut records = self.records()?;
         let mut stopped = None;
-        for msg in self.stream()? {
+        while let Some(msg) = records.next() {
             match msg {
-                Ok(m) => {
-                    let c = &m.channel;
-                    let info = found
-                        .entry(c.id)
-                        .or_insert_with(|| ChannelInfo::of(c, Some(0)));
-                    info.messages = info.messages.map(|n| n + 1);
-                }
+                Ok(m) => *counts.entry(m.channel).or_default() += 1,
                 Err(e) => {
-                    stopped = Some(e.to_string());
+                    stopped = Some(e);
                     break;
                 }
             }
         }
-        if found.is_empty() {
+        if counts.is_empty() {
             return Err(McapError::Corrupt {
                 path: self.path.clone(),
                 reason: format!(
@@ -181,7 +191,14 @@ impl McapSource {
                 ),
             });
         }
-        self.channels = found.into_values().collect();
+        self.channels = records
+            .channels
+            .into_values()
+            .filter_map(|mut c| {
+                c.messages = Some(*counts.get(&c.id)?);
+                Some(c)
+            })
+            .collect();
         self.truncated = Some(match stopped {
             Some(e) => format!("{why}; reading stopped at: {e}"),
             None => why.to_string(),
@@ -291,20 +308,19 @@ impl McapSource {
 
     /// The messages of `topic` in file order, `Err` (once, last) where reading fails.
     pub(super) fn messages<'a>(
-        &'a self,
+        &self,
         topic: &'a ImageTopic,
-    ) -> Result<impl Iterator<Item = Result<::mcap::Message<'static>, String>> + 'a, McapError>
-    {
-        let mut stream = self.stream()?;
+    ) -> Result<impl Iterator<Item = Result<Message, String>> + 'a, McapError> {
+        let mut records = self.records()?;
         let mut failed = false;
         Ok(std::iter::from_fn(move || {
             while !failed {
-                match stream.next()? {
-                    Ok(m) if topic.channel_ids.contains(&m.channel.id) => return Some(Ok(m)),
+                match records.next()? {
+                    Ok(m) if topic.channel_ids.contains(&m.channel) => return Some(Ok(m)),
                     Ok(_) => {}
                     Err(e) => {
                         failed = true;
-                        return Some(Err(e.to_string()));
+                        return Some(Err(e));
                     }
                 }
             }
@@ -312,10 +328,125 @@ impl McapSource {
         }))
     }
 
-    fn stream(&self) -> Result<::mcap::MessageStream<'_>, McapError> {
-        ::mcap::MessageStream::new(&self.bytes).map_err(|e| McapError::Corrupt {
+    fn records(&self) -> Result<Records, McapError> {
+        let file = File::open(&self.path).map_err(|source| McapError::Open {
             path: self.path.clone(),
-            reason: e.to_string(),
+            source,
+        })?;
+        Ok(Records {
+            file,
+            reader: LinearReader::new_with_options(
+                // Chunks checked whole before their messages: a chunk claiming more than
+                // the limit is refused at its header.
+                LinearReaderOptions::default()
+                    .with_record_length_limit(RECORD_LIMIT)
+                    .with_prevalidate_chunk_crcs(true),
+            ),
+            schemas: HashMap::new(),
+            channels: BTreeMap::new(),
+            failed: false,
         })
     }
+}
+
+/// One message of the file, copied out of its chunk.
+pub(super) struct Message {
+    /// Its channel's id.
+    pub channel: u16,
+    /// When it was logged, in nanoseconds.
+    pub log_time: u64,
+    /// Its payload.
+    pub data: Vec<u8>,
+}
+
+/// The file's messages from start to end, read from disk piece by piece, with the schemas
+/// and channels met on the way.
+struct Records {
+    file: File,
+    reader: LinearReader,
+    schemas: HashMap<u16, String>,
+    channels: BTreeMap<u16, ChannelInfo>,
+    failed: bool,
+}
+
+impl Records {
+    fn next(&mut self) -> Option<Result<Message, String>> {
+        while !self.failed {
+            let event = match self.reader.next_event()? {
+                Ok(event) => event,
+                Err(e) => return self.fail(e.to_string()),
+            };
+            match event {
+                LinearReadEvent::ReadRequest(need) => {
+                    let buf = self.reader.insert(need.clamp(1, READ_SIZE));
+                    match self.file.read(buf) {
+                        Ok(n) => self.reader.notify_read(n),
+                        Err(e) => return self.fail(e.to_string()),
+                    }
+                }
+                LinearReadEvent::Record { data, opcode } => {
+                    match ::mcap::parse_record(opcode, data) {
+                        Ok(Record::Message { header, data }) => {
+                            return Some(Ok(Message {
+                                channel: header.channel_id,
+                                log_time: header.log_time,
+                                data: data.into_owned(),
+                            }));
+                        }
+                        Ok(Record::Schema { header, .. }) => {
+                            self.schemas.insert(header.id, header.name);
+                        }
+                        Ok(Record::Channel(c)) => {
+                            let schema =
+                                self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                            self.channels.insert(
+                                c.id,
+                                ChannelInfo {
+                                    id: c.id,
+                                    topic: c.topic,
+                                    schema,
+                                    encoding: c.message_encoding,
+                                    messages: None,
+                                },
+                            );
+                        }
+                        Ok(_) => {}
+                        Err(e) => {
+                            self.failed = true;
+                            return Some(Err(e.to_string()));
+                        }
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    fn fail(&mut self, reason: String) -> Option<Result<Message, String>> {
+        self.failed = true;
+        Some(Err(reason))
+    }
+}
+
+/// The file's summary, read from its end (seeking there), or `None` when it has none.
+fn read_summary(file: &mut File) -> ::mcap::McapResult<Option<::mcap::Summary>> {
+    let size = file.seek(SeekFrom::End(0))?;
+    let mut reader = SummaryReader::new_with_options(
+        SummaryReaderOptions::default()
+            .with_file_size(size)
+            .with_record_length_limit(RECORD_LIMIT),
+    );
+    while let Some(event) = reader.next_event() {
+        match event? {
+            SummaryReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need))?;
+                reader.notify_read(n);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = file.seek(to)?;
+                reader.notify_seeked(pos);
+            }
+        }
+    }
+    Ok(reader.finish())
 }
