@@ -130,3 +130,23 @@ fn no_two_files_of_a_module_import_each_other() {
         cycles.join("\n")
     );
 }
+
+#[test]
+fn no_source_file_reads_the_source_tree_at_run_time() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    sources(&src, &mut files);
+    let tied: Vec<String> = files
+        .iter()
+        .filter(|f| {
+            std::fs::read_to_string(f)
+                .expect("a source file")
+                .contains(concat!("CARGO_", "MANIFEST_DIR"))
+        })
+        .map(|f| f.display().to_string())
+        .collect();
+    assert!(
+        tied.is_empty(),
+        "an installed binary must not need its source tree, but these name it: {tied:?}"
+    );
+}

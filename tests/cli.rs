@@ -1,18 +1,10 @@
 //! The command line as a user meets it: bad input gets a clear error and leaves no file.
 
-use std::process::Command;
+mod common;
 
-fn rivernav(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
-        .args(args)
-        .output()
-        .expect("run rivernav");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::rivernav;
+
+use std::process::Command;
 
 fn fails_with(args: &[&str], needles: &[&str]) {
     let (ok, _, err) = rivernav(args);
@@ -192,4 +184,40 @@ fn baseline_tables_each_controllers_distance_before_its_first_failure() {
         )),
         "the cell is the mean over trials with the first outcome: {row}, mean {mean:.1}"
     );
+}
+
+#[test]
+fn an_installed_binary_flies_the_shipped_weights_away_from_the_source_tree() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = dir.path().join("bin").join("rivernav");
+    std::fs::create_dir_all(bin.parent().unwrap()).unwrap();
+    std::fs::copy(env!("CARGO_BIN_EXE_rivernav"), &bin).unwrap();
+    let out = Command::new(&bin)
+        .args([
+            "fly",
+            "--controller",
+            "vae",
+            "--map",
+            "map1",
+            "--start",
+            "200",
+            "--json",
+        ])
+        .current_dir(dir.path())
+        .env("HOME", dir.path())
+        .env_remove("XDG_CACHE_HOME")
+        .env_remove("RIVERNAV_ASSETS")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["steps"].as_u64().unwrap() > 0, "{v}");
+    let cache = dir.path().join(".cache").join("rivernav");
+    let sets: Vec<_> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(sets.len(), 1, "{sets:?}");
+    assert!(sets[0].join("vae_head.safetensors").is_file());
 }

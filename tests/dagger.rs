@@ -29,12 +29,13 @@ fn config(seed: u64, maps: &[&str], steps: usize, iterations: u32) -> DaggerConf
         camera_size: [128, 96],
         budget: TrainingBudget::default(),
         encoder_sha256: None,
+        trainer: None,
     }
 }
 
 #[test]
 fn dagger_adds_takeover_data_and_lowers_the_intervention_rate_over_seeds() {
-    let encoder = assets_dir().join("vae.safetensors");
+    let encoder = assets_dir().unwrap().join("vae.safetensors");
     let mut camera = Camera::new(CameraParams {
         width: 128,
         height: 96,

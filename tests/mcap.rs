@@ -2,9 +2,12 @@
 //! crate; replaying Foxglove and ROS 2 image streams gives the controller's own commands;
 //! bad input gets a clear error (or a warning naming the frames skipped), never a panic.
 
+mod common;
+
+use common::rivernav;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use foxglove::McapWriteOptions;
 use foxglove::messages::{CompressedImage, Log, RawImage};
@@ -15,18 +18,6 @@ use rivernav::observation::Frame;
 use rivernav::observation::Observation;
 use rivernav::observation::synthetic_frames;
 use rivernav::policy::ControllerKind;
-
-fn rivernav(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
-        .args(args)
-        .output()
-        .expect("run rivernav");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -1,7 +1,8 @@
 //! Processing time per frame of each shipped controller (resizing and, for ridge, the
 //! features included), on one thread and on all; for the two networks also the network
 //! alone on frames already 64×64 (as onnxruntime is timed) and stock candle's batch-1
-//! forward pass; the features alone; and training throughput.
+//! forward pass; the two networks exported as ONNX and flown through tract, with the cost of
+//! their occlusion maps; the features alone; and training throughput.
 
 use std::time::Instant;
 
@@ -10,11 +11,11 @@ use serde::Serialize;
 use super::Cpu;
 use crate::features::FeatureExtractor;
 use crate::nets::{
-    BetaVae, MlpHead, MlpHeadConfig, Model, ResNet8, ResNet8Config, TrainConfig, TrainError,
-    VaeConfig, input_frame, to_input, train_e2e, train_head, train_vae,
+    BetaVae, MlpHead, MlpHeadConfig, Model, OnnxError, ResNet8, ResNet8Config, TrainConfig,
+    TrainError, VaeConfig, input_frame, to_input, train_e2e, train_head, train_vae, write_onnx,
 };
 use crate::observation::{Frame, Observation, synthetic_frames};
-use crate::policy::{Controller, ControllerError, ControllerKind};
+use crate::policy::{Controller, ControllerError, ControllerKind, network_as_onnx};
 
 /// Time per frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -163,6 +164,11 @@ fn bench_features_ms(frames: usize, threads: usize) -> BenchStats {
     timed
 }
 
+/// A scratch folder of this process's own.
+fn tempfile_dir() -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("rivernav-bench-onnx-{}", std::process::id()))
+}
+
 /// One controller on one thread setting.
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerBench {
@@ -185,6 +191,9 @@ pub struct ControllersBench {
     pub features: [BenchStats; 2],
     /// Stock candle's batch-1 forward pass (ResNet-8, β-VAE encoder + MLP), fresh weights.
     pub candle: [BenchStats; 2],
+    /// The occlusion-sensitivity map of the exported ResNet-8 and VAE flown as ONNX: one
+    /// `explain` (48 covered inputs, spread over the cores), 320×240 frames.
+    pub occlusion: [BenchStats; 2],
     /// Training throughput (none when skipped).
     pub training: Option<TrainingThroughput>,
     /// The CPU.
@@ -196,13 +205,22 @@ pub struct ControllersBench {
 pub enum ControllersBenchError {
     /// A shipped controller could not be loaded.
     #[error(transparent)]
-    Controller(#[from] ControllerError),
+    Controller(Box<ControllerError>),
+    /// An exported network could not be written.
+    #[error(transparent)]
+    Onnx(#[from] OnnxError),
     /// Training failed.
     #[error(transparent)]
     Train(#[from] TrainError),
     /// candle failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+}
+
+impl From<ControllerError> for ControllersBenchError {
+    fn from(e: ControllerError) -> Self {
+        Self::Controller(Box::new(e))
+    }
 }
 
 /// Times each shipped controller `iterations` times per thread setting on synthetic
@@ -232,8 +250,39 @@ pub fn bench_controllers(
             });
         }
     }
+    // The two networks exported and flown through the ONNX runtime (one thread: tract's).
+    let scratch = tempfile_dir();
+    let mut occlusion = Vec::new();
+    for kind in [ControllerKind::E2e, ControllerKind::Vae] {
+        let path = scratch.join(format!("{}.onnx", kind.name()));
+        write_onnx(&network_as_onnx(kind, None)?, &path)?;
+        let mut c = ControllerKind::Onnx.load(Some(&path))?.controller;
+        let frame = bench_controller(c.as_mut(), &frames, iterations);
+        let network = Some(bench_controller(c.as_mut(), &small, iterations));
+        controllers.push(ControllerBench {
+            controller: format!("onnx:{}", kind.name()),
+            threads: "one".to_string(),
+            frame,
+            network,
+        });
+        let Ok(explained) = per_call(2, iterations.div_ceil(10), |i| {
+            c.command(&Observation {
+                t_s: 0.0,
+                frame: Some(&frames[i % frames.len()]),
+            });
+            std::hint::black_box(c.explain());
+            Ok::<(), std::convert::Infallible>(())
+        });
+        // The command is timed with it; its own mean is taken off.
+        occlusion.push(BenchStats {
+            mean_ms: explained.mean_ms - frame.mean_ms,
+            std_ms: explained.std_ms,
+        });
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
     let (e2e, vae) = bench_candle_ms(iterations)?;
     Ok(ControllersBench {
+        occlusion: [occlusion[0], occlusion[1]],
         controllers,
         features: [
             bench_features_ms(iterations, 1),

@@ -52,6 +52,7 @@ pub fn bench_dagger(
             camera_size: [320, 240],
             budget: TrainingBudget::default(),
             encoder_sha256: None,
+            trainer: None,
         };
         let options = RunOptions {
             out: &dir,

@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::median;
 use crate::episode::{EpisodeConfig, spawn_state};
 use crate::pilot::PilotProfile;
-use crate::policy::ControllerKind;
+use crate::policy::ControllerSpec;
 use crate::record::{RecordError, RrdFile, flight_blueprint};
 use crate::runner::{Flown, RunError, Scenario};
 use crate::world::{SpecError, World, resolve};
@@ -73,7 +73,7 @@ pub enum RecordBenchError {
 /// recorded into `path`, alternately `repeats` times.
 pub fn bench_record(
     map: &str,
-    controller: ControllerKind,
+    controller: &ControllerSpec,
     path: &Path,
     repeats: usize,
 ) -> Result<RecordBench, RecordBenchError> {
@@ -96,17 +96,17 @@ pub fn bench_record(
     }
     let kind = Some(controller);
     let views = controller
-        .load(None)
+        .load()
         .map_err(|e| RunError::from(Box::new(e)))?
         .controller
         .views();
     let mut pairs = Vec::with_capacity(repeats);
     for _ in 0..repeats {
-        let headless = scenario.fly(kind, None, None, Vec::new())?;
+        let headless = scenario.fly(kind, None, Vec::new())?;
         let started = Instant::now();
-        let rrd = RrdFile::create(path, flight_blueprint(controller.name(), views))?;
+        let rrd = RrdFile::create(path, flight_blueprint(&controller.id(), views))?;
         scenario.log_map(&rrd.stream)?;
-        let recorded = scenario.fly(kind, None, Some(&rrd.stream), Vec::new())?;
+        let recorded = scenario.fly(kind, Some(&rrd.stream), Vec::new())?;
         rrd.finish()?;
         let recorded_s = started.elapsed().as_secs_f64();
         let bytes = std::fs::metadata(path)

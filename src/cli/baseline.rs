@@ -8,14 +8,14 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::eval::{baseline_table, fly_baseline};
 use rivernav::files::write_atomically;
-use rivernav::policy::ControllerKind;
+use rivernav::policy::ControllerSpec;
 
 /// Flags of `baseline`.
 #[derive(Debug, Args)]
 pub struct BaselineArgs {
     /// Controllers, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "ridge,e2e,vae", value_parser = super::controller_kind)]
-    controllers: Vec<ControllerKind>,
+    #[arg(long, value_delimiter = ',', default_value = "ridge,e2e,vae", value_parser = super::controller_spec)]
+    controllers: Vec<ControllerSpec>,
     /// Maps, comma-separated (default: the six training maps and the two novel ones).
     #[arg(long, value_delimiter = ',', default_values_t = ["map1", "map2", "map3", "map4", "map5", "map6", "novel1", "novel2"].map(String::from))]
     maps: Vec<String>,
@@ -35,7 +35,7 @@ pub struct BaselineArgs {
 pub fn run(args: &BaselineArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.trials >= 1, "bad --trials 0: fly at least one trial");
     for c in &args.controllers {
-        c.load(None)?;
+        c.load()?;
     }
     let total = (args.maps.len() * args.controllers.len()) as u64 * args.trials;
     let bar = ProgressBar::new(total);
@@ -49,7 +49,7 @@ pub fn run(args: &BaselineArgs) -> anyhow::Result<()> {
         args.trials,
         &mut |done, c, map| {
             bar.set_position(done as u64);
-            bar.set_message(format!("{} on {map}", c.name()));
+            bar.set_message(format!("{} on {map}", c.id()));
         },
     )?;
     bar.finish_and_clear();

@@ -6,7 +6,7 @@ use rivernav::bench::{
 };
 use rivernav::camera::{Camera, CameraParams, MAX_VIEWS};
 use rivernav::pilot::PilotProfile;
-use rivernav::policy::{ControllerKind, VAE_ENCODER_FILE, assets_dir};
+use rivernav::policy::{ControllerKind, ControllerSpec, VAE_ENCODER_FILE, assets_dir};
 use serde_json::json;
 
 /// Benchmarks.
@@ -37,8 +37,8 @@ pub struct RecordArgs {
     #[arg(long, default_value = "easy:summer:normal:seed=3:len=250")]
     map: String,
     /// The controller flying (the expert watches and takes over, so the flight is whole).
-    #[arg(long, default_value = "vae", value_parser = super::controller_kind)]
-    controller: ControllerKind,
+    #[arg(long, default_value = "vae", value_parser = super::controller_spec)]
+    controller: ControllerSpec,
     /// Where to keep the recording (default: a scratch file, removed afterwards).
     #[arg(long)]
     keep: Option<std::path::PathBuf>,
@@ -68,7 +68,7 @@ pub struct ControllersArgs {
 #[derive(Debug, Args)]
 pub struct DaggerBenchArgs {
     /// Controllers to time, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "ridge,e2e,vae", value_parser = super::controller_kind)]
+    #[arg(long, value_delimiter = ',', default_value = "ridge,e2e,vae", value_parser = super::learned_kind)]
     controllers: Vec<ControllerKind>,
     /// The pilot.
     #[arg(long, default_value = "11")]
@@ -127,13 +127,13 @@ fn record(a: &RecordArgs) -> anyhow::Result<()> {
         Some(p) => p.clone(),
         None => std::env::temp_dir().join(format!("rivernav-bench-{}.rrd", std::process::id())),
     };
-    let result = bench_record(&a.map, a.controller, &path, a.repeats);
+    let result = bench_record(&a.map, &a.controller, &path, a.repeats);
     if a.keep.is_none() {
         let _ = std::fs::remove_file(&path);
     }
     let b = result?;
     let mb = b.rrd_bytes as f64 / 1e6;
-    let name = a.controller.name();
+    let name = a.controller.id();
     if a.json {
         let mut v = serde_json::to_value(&b)?;
         v["map"] = json!(a.map);
@@ -158,7 +158,7 @@ fn record(a: &RecordArgs) -> anyhow::Result<()> {
             .join(", ")
     );
     println!(
-        "    explanations (Grad-CAM)                  {:>6.2} s",
+        "    explanations (attention maps)            {:>6.2} s",
         b.explain_s
     );
     println!(
@@ -206,6 +206,14 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
     row("features alone, all threads", &b.features[1]);
     row("stock candle batch 1: ResNet-8", &b.candle[0]);
     row("stock candle batch 1: β-VAE encoder + MLP", &b.candle[1]);
+    row(
+        "occlusion map (onnx:e2e), per explained frame",
+        &b.occlusion[0],
+    );
+    row(
+        "occlusion map (onnx:vae), per explained frame",
+        &b.occlusion[1],
+    );
     Ok(())
 }
 
@@ -213,7 +221,7 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
 fn dagger(a: &DaggerBenchArgs) -> anyhow::Result<()> {
     let pilot = PilotProfile::named(&a.pilot)?;
     let mut camera = Camera::new(CameraParams::default())?;
-    let encoder = assets_dir().join(VAE_ENCODER_FILE);
+    let encoder = assets_dir()?.join(VAE_ENCODER_FILE);
     let scratch = std::env::temp_dir().join(format!("rivernav-bench-{}", std::process::id()));
     let rows = bench_dagger(
         &a.controllers,

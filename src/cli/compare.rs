@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::Args;
 use rivernav::inspect::Merge;
-use rivernav::policy::ControllerKind;
+use rivernav::policy::{ControllerKind, ControllerSpec, Views};
 use rivernav::record::{RrdFile, compare_blueprint, log_summary_table, summary_table};
 use rivernav::runner::Scenario;
 
@@ -20,9 +20,10 @@ pub struct CompareArgs {
     files: Vec<PathBuf>,
     #[command(flatten)]
     flight: FlightOpts,
-    /// Comma-separated controllers to fly from the same start.
-    #[arg(long, value_delimiter = ',', default_value = "straight", value_parser = super::controller_kind)]
-    controllers: Vec<ControllerKind>,
+    /// Comma-separated controllers to fly from the same start (built-in names, or
+    /// onnx:MODEL.onnx).
+    #[arg(long, value_delimiter = ',', default_value = "straight", value_parser = super::controller_spec)]
+    controllers: Vec<ControllerSpec>,
     /// The comparison recording to write (.rrd).
     #[arg(long)]
     out: PathBuf,
@@ -34,32 +35,25 @@ pub struct CompareArgs {
 /// Flies each controller from the same start into one comparison recording at `out`.
 pub fn fly_comparison(
     scenario: &Scenario,
-    controllers: &[ControllerKind],
+    controllers: &[ControllerSpec],
     out: &std::path::Path,
     quiet: bool,
 ) -> anyhow::Result<Vec<Flight>> {
-    let ids: Vec<String> = controllers
+    let flights: Vec<(String, Views)> = controllers
         .iter()
-        .map(|&c| scenario.flight_id(Some(c)))
+        .map(|c| (scenario.flight_id(Some(c)), c.kind.info().views))
         .collect();
-    let rrd = RrdFile::create(out, compare_blueprint(&ids))?;
+    let rrd = RrdFile::create(out, compare_blueprint(&flights))?;
     scenario.log_map(&rrd.stream)?;
     let mut flown: Vec<Flight> = Vec::new();
-    for &c in controllers {
-        flown.push(fly(
-            scenario,
-            Some(c),
-            None,
-            Some(&rrd.stream),
-            None,
-            quiet,
-        )?);
+    for c in controllers {
+        flown.push(fly(scenario, Some(c), Some(&rrd.stream), None, quiet)?);
     }
     let rows: Vec<_> = flown
         .iter()
         .map(|f| (f.id.clone(), f.flown.summary.clone()))
         .collect();
-    let names: Vec<&str> = controllers.iter().map(|c| c.name()).collect();
+    let names: Vec<String> = controllers.iter().map(ControllerSpec::id).collect();
     let title = format!(
         "{} on {} from the same start",
         names.join(", "),
@@ -80,7 +74,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
     }
     // Refuse missing weights before flying any.
     for c in &args.controllers {
-        c.load(None)?;
+        c.load()?;
     }
     let scenario = args.flight.scenario()?;
     let flown = fly_comparison(&scenario, &args.controllers, &args.out, args.json)?;
@@ -114,7 +108,13 @@ fn merge(args: &CompareArgs) -> anyhow::Result<()> {
             );
         }
     }
-    let rrd = RrdFile::create(&args.out, compare_blueprint(&merge.ids()))?;
+    // Merged flights keep their overlays; what each one is, the flight's own metadata says.
+    let any = Views {
+        attention: Some("attention"),
+        ..Views::default()
+    };
+    let flights: Vec<(String, Views)> = merge.ids().into_iter().map(|id| (id, any)).collect();
+    let rrd = RrdFile::create(&args.out, compare_blueprint(&flights))?;
     merge.write(&rrd.stream);
     let mut rows = Vec::new();
     for f in &merge.flights {
@@ -158,7 +158,8 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
         ..FlightOpts::on("novel1")
     }
     .scenario()?;
-    let flown = fly_comparison(&scenario, &ControllerKind::LEARNED, &args.out, false)?;
+    let learned = ControllerKind::LEARNED.map(ControllerSpec::shipped);
+    let flown = fly_comparison(&scenario, &learned, &args.out, false)?;
     for f in &flown {
         print_summary(f, &scenario.map);
     }

@@ -8,16 +8,12 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::camera::{Camera, CameraParams};
 use rivernav::dagger::{
-    DaggerConfig, IterationReport, Mode, Progress, RunOptions, TrainingBudget, run,
+    DaggerConfig, IterationReport, Mode, Progress, RunOptions, TrainerCommand, TrainingBudget, run,
 };
 use rivernav::nets::{BetaVae, Model};
 use rivernav::pilot::PilotProfile;
-use rivernav::policy::{ControllerKind, Training, VAE_ENCODER_FILE, assets_dir};
+use rivernav::policy::{ControllerKind, ControllerSpec, Training, VAE_ENCODER_FILE, assets_dir};
 use rivernav::world::TRAINING_MAPS;
-
-fn parse_controller(s: &str) -> Result<ControllerKind, String> {
-    ControllerKind::parse_learned(s).map_err(|e| e.to_string())
-}
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
     match s {
@@ -30,9 +26,19 @@ fn parse_mode(s: &str) -> Result<Mode, String> {
 /// Flags of `dagger`.
 #[derive(Debug, Args)]
 pub struct DaggerArgs {
-    /// The controller type to train: ridge, e2e or vae.
-    #[arg(long, value_parser = parse_controller)]
-    controller: ControllerKind,
+    /// The controller type to train: ridge, e2e or vae; or onnx:MODEL.onnx, trained by
+    /// your --train-cmd (MODEL is where the first training starts from).
+    #[arg(long, value_parser = super::controller_spec)]
+    controller: ControllerSpec,
+    /// Your trainer, for an onnx controller: a shell command run once per iteration, with
+    /// {dataset} (a folder of images.npy, labels.npy, samples.jsonl), {out} (the ONNX model
+    /// to write) and {previous} (the last model) replaced; its output goes to
+    /// OUT/weights/iter-K/trainer.log.
+    #[arg(long, value_name = "COMMAND")]
+    train_cmd: Option<String>,
+    /// Seconds your trainer may run per iteration before it is killed.
+    #[arg(long, default_value_t = 3600, value_name = "S")]
+    train_timeout: u64,
     /// The pilot: a Table 2 number 1–15, `pilotN`, `expert` or `beginner`.
     #[arg(long)]
     pilot: String,
@@ -81,11 +87,32 @@ pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
     if a.steps == 0 {
         bail!("--steps must be at least 1");
     }
-    let controller = a.controller;
-    let encoder = a
-        .encoder
-        .clone()
-        .unwrap_or_else(|| assets_dir().join(VAE_ENCODER_FILE));
+    let controller = a.controller.kind;
+    let trainer = match (controller, &a.train_cmd) {
+        (ControllerKind::Onnx, Some(command)) => Some(TrainerCommand {
+            command: command.clone(),
+            timeout_s: a.train_timeout,
+            start_model: a.controller.weights.clone(),
+        }),
+        (ControllerKind::Onnx, None) => bail!(
+            "an onnx controller is trained by your own command: pass --train-cmd 'python train.py {{dataset}} {{out}}' (docs/onnx.md)"
+        ),
+        (_, Some(_)) => bail!(
+            "--train-cmd trains onnx controllers only; {} is trained by rivernav",
+            controller.name()
+        ),
+        (kind, None) if kind.info().training == Training::None => {
+            bail!(
+                "'{}' has nothing to learn: use ridge, e2e, vae or onnx:MODEL.onnx",
+                kind.name()
+            )
+        }
+        _ => None,
+    };
+    let encoder = match &a.encoder {
+        Some(path) => path.clone(),
+        None => assets_dir()?.join(VAE_ENCODER_FILE),
+    };
     let encoder_sha256 = match controller.info().training {
         Training::HeadOnFrozenEncoder => Model::<BetaVae>::load(&encoder)?.sha256,
         _ => None,
@@ -106,6 +133,7 @@ pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
         camera_size: [a.width, a.height],
         budget: TrainingBudget::default(),
         encoder_sha256,
+        trainer,
     };
     let mut camera = Camera::new(params)?;
     let options = RunOptions {

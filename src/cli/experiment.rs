@@ -8,7 +8,7 @@ use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::camera::{Camera, CameraParams};
 use rivernav::experiment::{Scale, Shard, StudyProgress, merge, run_study};
-use rivernav::policy::assets_dir;
+use rivernav::policy::{VAE_ENCODER_FILE, assets_dir};
 
 /// Experiment subcommands.
 #[derive(Debug, Subcommand)]
@@ -86,7 +86,7 @@ fn paper(a: &PaperArgs) -> anyhow::Result<()> {
         shard,
         &a.out,
         a.record,
-        &assets_dir().join("vae.safetensors"),
+        &assets_dir()?.join(VAE_ENCODER_FILE),
         &mut camera,
         &mut |p| match p {
             StudyProgress::Unit {

@@ -13,7 +13,7 @@ use rivernav::failure::FailureRules;
 use rivernav::files::PendingFile;
 use rivernav::flight::FlightParams;
 use rivernav::pilot::PilotProfile;
-use rivernav::policy::ControllerKind;
+use rivernav::policy::ControllerSpec;
 use rivernav::record::{RrdFile, flight_blueprint};
 use rivernav::runner::{EachStep, Flown, HookError, Scenario, StepHook, StepView};
 use rivernav::world::{World, resolve};
@@ -57,9 +57,10 @@ pub struct FlyArgs {
     #[command(flatten)]
     flight: FlightOpts,
     /// Controller flying the UAV: straight (holds 0 deg/s), ridge, e2e or vae (shipped
-    /// weights unless --weights). With --pilot, the pilot watches it and takes over.
-    #[arg(long, value_parser = super::controller_kind)]
-    controller: Option<ControllerKind>,
+    /// weights unless --weights), or your ONNX model: onnx:MODEL.onnx (docs/onnx.md). With
+    /// --pilot, the pilot watches it and takes over.
+    #[arg(long, value_parser = super::controller_spec)]
+    controller: Option<ControllerSpec>,
     /// Weights to fly instead of the shipped ones (for vae: the MLP head; its encoder
     /// `vae.safetensors` is taken from the same folder when there is one).
     #[arg(long, requires = "controller")]
@@ -155,8 +156,7 @@ pub struct Flight {
 /// recording into `stream` and logging each step to `jsonl` when given.
 pub fn fly(
     scenario: &Scenario,
-    controller: Option<ControllerKind>,
-    weights: Option<&Path>,
+    controller: Option<&ControllerSpec>,
     stream: Option<&RecordingStream>,
     jsonl: Option<&mut dyn Write>,
     quiet: bool,
@@ -188,7 +188,7 @@ pub fn fly(
         hooks.push(l);
     }
     let flown = scenario
-        .fly(controller, weights, stream, hooks)
+        .fly(controller, stream, hooks)
         .with_context(|| format!("flying {id} on {}", scenario.map))?;
     bar.finish_and_clear();
     Ok(Flight { id, flown })
@@ -300,11 +300,15 @@ impl StepLog {
 pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
     let scenario = args.flight.scenario()?;
     // Refuse bad weights before creating any output.
-    let views = match args.controller {
-        Some(kind) => kind.load(args.weights.as_deref())?.controller.views(),
+    let controller = args.controller.as_ref().map(|c| ControllerSpec {
+        kind: c.kind,
+        weights: args.weights.clone().or_else(|| c.weights.clone()),
+    });
+    let views = match &controller {
+        Some(spec) => spec.load()?.controller.views(),
         None => Default::default(),
     };
-    let id = scenario.flight_id(args.controller);
+    let id = scenario.flight_id(controller.as_ref());
     let rrd = args
         .record
         .as_deref()
@@ -316,8 +320,7 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
     }
     let flown = fly(
         &scenario,
-        args.controller,
-        args.weights.as_deref(),
+        controller.as_ref(),
         rrd.as_ref().map(|f| &f.stream),
         log.as_mut().map(|l| &mut l.writer as &mut dyn Write),
         args.json,

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::mcap::{FRAME_HEIGHT, FRAME_WIDTH, McapSource, ReplayOptions, export_flight, replay};
-use rivernav::policy::ControllerKind;
+use rivernav::policy::ControllerSpec;
 
 /// Flags of `export-mcap`.
 #[derive(Debug, Args)]
@@ -26,9 +26,9 @@ pub struct ExportMcapArgs {
 pub struct ReplayMcapArgs {
     /// The MCAP file with camera images (Foxglove protobuf or ROS 2 CDR).
     file: PathBuf,
-    /// Controller to run over the frames: straight, ridge, e2e or vae.
-    #[arg(long, value_parser = super::controller_kind)]
-    controller: ControllerKind,
+    /// Controller to run over the frames: straight, ridge, e2e, vae or onnx:MODEL.onnx.
+    #[arg(long, value_parser = super::controller_spec)]
+    controller: ControllerSpec,
     /// The image topic (default: the file's only one).
     #[arg(long)]
     topic: Option<String>,
@@ -68,7 +68,14 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
     let source = McapSource::open(&args.file)?;
     // Refuse a bad topic before loading weights or creating the output.
     let topic = source.choose(args.topic.as_deref())?;
-    let loaded = args.controller.load(args.weights.as_deref())?;
+    let spec = ControllerSpec {
+        kind: args.controller.kind,
+        weights: args
+            .weights
+            .clone()
+            .or_else(|| args.controller.weights.clone()),
+    };
+    let loaded = spec.load()?;
     let mut controller = loaded.controller;
     if let Some(why) = &source.truncated {
         eprintln!("warning: '{}': {why}", args.file.display());
@@ -81,7 +88,7 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames ({elapsed})")?
             .progress_chars("=> "),
     );
-    bar.set_message(format!("{} on {}", args.controller.name(), topic.topic));
+    bar.set_message(format!("{} on {}", args.controller.id(), topic.topic));
     let options = ReplayOptions {
         topic: Some(&topic.topic),
         out: &args.out,
@@ -122,7 +129,7 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
     }
     println!(
         "{} on {}: {} frames in {:.2} s ({:.1} frames/s) → {} (open with: rivernav view {})",
-        args.controller.name(),
+        args.controller.id(),
         report.topic,
         report.frames,
         report.wall_s,

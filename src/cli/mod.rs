@@ -5,6 +5,7 @@ mod bench;
 mod compare;
 mod dagger;
 mod experiment;
+mod export_onnx;
 mod fly;
 mod hotspots;
 mod maps;
@@ -51,6 +52,8 @@ enum Command {
     ExportMcap(mcap::ExportMcapArgs),
     /// Run a controller over the camera images of an MCAP file into a recording.
     ReplayMcap(mcap::ReplayMcapArgs),
+    /// Write rivernav's e2e or vae network as ONNX, with its input/output contract.
+    ExportOnnx(export_onnx::ExportOnnxArgs),
     /// The paper's evaluation: DAgger for 15 pilots, test flights, robustness, baselines,
     /// a report with figures and statistics; shardable across a batch scheduler.
     #[command(subcommand)]
@@ -62,9 +65,14 @@ enum Command {
     Bench(bench::BenchCommand),
 }
 
-/// Parses a `--controller` name (clap's value parser; the error lists the names).
-fn controller_kind(name: &str) -> Result<rivernav::policy::ControllerKind, String> {
-    rivernav::policy::ControllerKind::parse(name).map_err(|e| e.to_string())
+/// Parses a `--controller` (clap's value parser; the error lists the names).
+fn controller_spec(text: &str) -> Result<rivernav::policy::ControllerSpec, String> {
+    rivernav::policy::ControllerSpec::parse(text).map_err(|e| e.to_string())
+}
+
+/// Parses a controller kind that learns (clap's value parser).
+fn learned_kind(name: &str) -> Result<rivernav::policy::ControllerKind, String> {
+    rivernav::policy::ControllerKind::parse_learned(name).map_err(|e| e.to_string())
 }
 
 /// Runs the parsed command.
@@ -84,5 +92,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::Bench(b) => bench::run(&b),
         Command::ExportMcap(a) => mcap::export(&a),
         Command::ReplayMcap(a) => mcap::replay_mcap(&a),
+        Command::ExportOnnx(a) => export_onnx::run(&a),
     }
 }

@@ -142,7 +142,7 @@ pub fn clone_expert(
 ) -> Result<TrainReport, CloneError> {
     let worlds = worlds(&options.maps)?;
     // Load the encoder before collecting, so a bad one fails at once.
-    let mut learner = Learner::new(kind, &options.encoder)?;
+    let mut learner = Learner::new(kind, &options.encoder, None)?;
     let mut camera = Camera::new(CameraParams::default())?;
     let flight = FlightParams::default();
     let params = DemoParams {

@@ -11,6 +11,7 @@ use candle_core::Tensor;
 use serde::{Deserialize, Serialize};
 
 use super::dataset::DataSample;
+use super::trainer::{TrainerCommand, TrainerError, run_trainer, write_trainer_dataset};
 use crate::nets::{
     BetaVae, MlpHead, MlpHeadConfig, Model, Progress, ResNet8, ResNet8Config, RidgeFile,
     RidgeFitParams, RidgeMeta, RidgeModel, TrainConfig, TrainingData, encode_latents, train_e2e,
@@ -79,6 +80,17 @@ pub enum LearnError {
     /// A file could not be written.
     #[error(transparent)]
     File(#[from] crate::files::FileError),
+    /// The user's trainer failed.
+    #[error(transparent)]
+    Trainer(#[from] TrainerError),
+    /// A `--controller onnx:` run without its trainer.
+    #[error(
+        "training an ONNX controller needs your trainer: pass --train-cmd 'COMMAND {{dataset}} {{out}}' (docs/onnx.md)"
+    )]
+    NoTrainer,
+    /// The model the trainer wrote does not keep its contract.
+    #[error("the model your trainer wrote is unusable")]
+    Model(#[source] Box<ControllerError>),
     /// Copying the encoder failed.
     #[error("{}: {source}", path.display())]
     Io {
@@ -92,6 +104,7 @@ pub enum LearnError {
 /// Trains one controller type across iterations, caching what does not change.
 pub struct Learner {
     kind: ControllerKind,
+    trainer: Option<TrainerCommand>,
     encoder_path: PathBuf,
     encoder: Option<Model<BetaVae>>,
     /// Latent means per data set unit, in data set order.
@@ -100,8 +113,12 @@ pub struct Learner {
 
 impl Learner {
     /// A learner for `kind` (one that learns); the VAE's frozen encoder is read from
-    /// `encoder`.
-    pub fn new(kind: ControllerKind, encoder: &Path) -> Result<Self, LearnError> {
+    /// `encoder`; an ONNX controller is trained by `trainer`.
+    pub fn new(
+        kind: ControllerKind,
+        encoder: &Path,
+        trainer: Option<&TrainerCommand>,
+    ) -> Result<Self, LearnError> {
         let model = match kind.info().training {
             Training::None => {
                 return Err(LearnError::Controller(Box::new(
@@ -111,10 +128,12 @@ impl Learner {
                 )));
             }
             Training::HeadOnFrozenEncoder => Some(Model::<BetaVae>::load(encoder)?),
-            Training::RidgeOnFeatures | Training::EndToEnd => None,
+            Training::ExternalCommand if trainer.is_none() => return Err(LearnError::NoTrainer),
+            Training::RidgeOnFeatures | Training::EndToEnd | Training::ExternalCommand => None,
         };
         Ok(Self {
             kind,
+            trainer: trainer.cloned(),
             encoder_path: encoder.to_path_buf(),
             encoder: model,
             latents: Vec::new(),
@@ -179,6 +198,34 @@ impl Learner {
         };
         let loss = match self.kind.info().training {
             Training::None => None,
+            Training::ExternalCommand => {
+                let trainer = self.trainer.as_ref().ok_or(LearnError::NoTrainer)?;
+                let dir = out.parent().unwrap_or(Path::new("."));
+                let data = dir.join("trainer-data");
+                write_trainer_dataset(&data, &samples)?;
+                // The trainer writes a partial file; it is named a model once it keeps its
+                // contract, so a kill never leaves an iteration looking trained.
+                let partial = crate::files::partial_path(out);
+                let _ = std::fs::remove_file(&partial);
+                let start = previous
+                    .map(Path::to_path_buf)
+                    .or_else(|| trainer.start_model.clone());
+                run_trainer(
+                    trainer,
+                    &data,
+                    &partial,
+                    start.as_deref(),
+                    &dir.join("trainer.log"),
+                )?;
+                self.kind
+                    .load(Some(&partial))
+                    .map_err(|e| LearnError::Model(Box::new(e)))?;
+                std::fs::rename(&partial, out).map_err(|source| LearnError::Io {
+                    path: out.to_path_buf(),
+                    source,
+                })?;
+                None
+            }
             Training::RidgeOnFeatures => {
                 let features: Vec<f32> = samples
                     .iter()
@@ -264,8 +311,14 @@ impl Learner {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let mut names: Vec<std::ffi::OsString> = std::fs::read_dir(previous)
             .map_err(io(previous))?
-            .filter_map(|e| e.ok().map(|e| e.file_name()))
-            .filter(|n| n != "train.json" && !n.to_string_lossy().ends_with(".partial"))
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+            .map(|e| e.file_name())
+            .filter(|n| {
+                n != "train.json"
+                    && n != "trainer.log"
+                    && !n.to_string_lossy().ends_with(".partial")
+            })
             .collect();
         names.sort_by_key(|n| n == weights);
         for name in names {

@@ -1,7 +1,8 @@
 //! Learning from a pilot (the paper's section 3.3): expert demonstrations for behavioural
 //! cloning (`demos`) and frames for the β-VAE (`views`), steps kept as samples
 //! (`samples`), the append-only data set (`dataset`), what each controller kind retrains
-//! (`learner`), `rivernav train` (`cloning`), and the intervention-based DAgger loop (`run`).
+//! (`learner`; a user's own command for ONNX controllers: `trainer`), `rivernav train`
+//! (`cloning`), and the intervention-based DAgger loop (`run`).
 
 mod cloning;
 mod dataset;
@@ -10,6 +11,7 @@ mod learner;
 mod run;
 mod samples;
 mod timing;
+mod trainer;
 mod views;
 
 pub use cloning::{CloneOptions, TrainTarget, clone_expert, train_vae_on_views};
@@ -25,4 +27,5 @@ pub use run::{
 };
 pub use samples::{Keep, SampleKeeper};
 pub use timing::{TimedCamera, Timings};
+pub use trainer::{TrainerCommand, TrainerError, run_trainer, write_trainer_dataset};
 pub use views::collect_views;

@@ -19,6 +19,7 @@ use super::dataset::{self, ChunkHeader, DataSample, DatasetError, chunk_path};
 use super::learner::{LearnError, Learner, TrainReport, TrainingBudget};
 use super::samples::{Keep, SampleKeeper};
 use super::timing::{TimedCamera, Timings};
+use super::trainer::TrainerCommand;
 use crate::camera::{Camera, CameraError};
 use crate::episode::{EpisodeConfig, FlightMetrics, OnFailure, Start, combine, random_start_m};
 use crate::files::{FileError, partial_path, write_atomically};
@@ -62,6 +63,9 @@ pub struct DaggerConfig {
     pub budget: TrainingBudget,
     /// SHA-256 of the VAE's frozen encoder (vae only).
     pub encoder_sha256: Option<String>,
+    /// The user's trainer (onnx only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trainer: Option<TrainerCommand>,
 }
 
 /// What a run needs besides its settings.
@@ -197,7 +201,8 @@ pub fn run(
             .iter()
             .map(|m| Ok(World::generate(&resolve(m)?)))
             .collect::<Result<Vec<_>, DaggerError>>()?;
-        let mut learner = Learner::new(config.controller, options.encoder)?;
+        let mut learner =
+            Learner::new(config.controller, options.encoder, config.trainer.as_ref())?;
         let data = dataset_dir(options.out);
         let mut aggregate: Vec<Vec<DataSample>> = Vec::new();
         let mut reports = Vec::new();

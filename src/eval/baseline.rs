@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::episode::{EpisodeConfig, Start};
-use crate::policy::ControllerKind;
+use crate::policy::ControllerSpec;
 use crate::runner::{RunError, Scenario};
 use crate::world::{SpecError, World, resolve};
 
@@ -53,10 +53,10 @@ pub enum BaselineError {
 /// the others from random starts seeded by the trial); `on_flight(flown, controller, map)`
 /// is called before each flight, with the number of flights flown so far.
 pub fn fly_baseline(
-    controllers: &[ControllerKind],
+    controllers: &[ControllerSpec],
     maps: &[String],
     trials: u64,
-    on_flight: &mut dyn FnMut(usize, ControllerKind, &str),
+    on_flight: &mut dyn FnMut(usize, &ControllerSpec, &str),
 ) -> Result<Vec<BaselineTrial>, BaselineError> {
     let mut out = Vec::new();
     for map in maps {
@@ -74,19 +74,19 @@ pub fn fly_baseline(
                 },
                 ..EpisodeConfig::default()
             };
-            for &c in controllers {
+            for c in controllers {
                 on_flight(out.len(), c, map);
                 let s = scenario
-                    .fly(Some(c), None, None, Vec::new())
+                    .fly(Some(c), None, Vec::new())
                     .map_err(|source| BaselineError::Flight {
-                        controller: c.name().to_string(),
+                        controller: c.id(),
                         map: map.clone(),
                         source: Box::new(source),
                     })?
                     .summary;
                 out.push(BaselineTrial {
                     map: map.clone(),
-                    controller: c.name().to_string(),
+                    controller: c.id(),
                     trial,
                     start: start.into(),
                     distance_m: s.distance_before_first_failure_m,
@@ -106,12 +106,12 @@ pub fn fly_baseline(
 /// The table: one row per map, one column per controller; each cell the distance before
 /// the first failure (mean over trials when there are several) and the first trial's outcome.
 pub fn baseline_table(
-    controllers: &[ControllerKind],
+    controllers: &[ControllerSpec],
     maps: &[String],
     trials: u64,
     flown: &[BaselineTrial],
 ) -> String {
-    let names: Vec<&str> = controllers.iter().map(|c| c.name()).collect();
+    let names: Vec<String> = controllers.iter().map(ControllerSpec::id).collect();
     let mut s = String::new();
     let _ = writeln!(
         s,

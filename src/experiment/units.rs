@@ -142,7 +142,7 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
     let profile = PilotProfile::table2(n)
         .ok_or_else(|| DaggerError::Config(format!("no Table 2 pilot {n}")))?;
     let controller = group_controller(n);
-    let learner = Learner::new(controller, cx.encoder)?;
+    let learner = Learner::new(controller, cx.encoder, None)?;
     let config = DaggerConfig {
         controller,
         pilot: profile.clone(),
@@ -154,6 +154,7 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         camera_size: scale.camera_size,
         budget: TrainingBudget::default(),
         encoder_sha256: None,
+        trainer: None,
     };
     let dagger_dir = cx.dir.join("dagger");
     let on_step = &mut *cx.on_step;

@@ -8,6 +8,7 @@ mod cam;
 mod gradcam;
 mod mlp_head;
 pub(crate) mod net_input;
+mod onnx;
 mod packed;
 mod resnet8;
 mod ridge;
@@ -21,6 +22,11 @@ pub(crate) use cam::{at_input, explained_sign};
 pub use gradcam::{grad_cam_at, resnet8_grad_cam, vae_grad_cam};
 pub use mlp_head::{MlpHead, MlpHeadConfig, MlpHeadFast};
 pub use net_input::{INPUT_NORMALISATION, INPUT_PX, input_frame, to_input};
+pub use onnx::{
+    CONTRACT_KEY, Colour, Contract, InputContract, Layout, MAX_MODEL_BYTES, OCCLUSION_GRID,
+    OCCLUSION_LABEL, OnnxError, OnnxModel, OutputContract, Scale, Units, exported_contract,
+    occlusion_map, resnet8_onnx, vae_onnx, write_onnx,
+};
 
 pub use resnet8::{ResNet8, ResNet8Config, ResNet8Fast};
 pub use ridge::{LambdaScore, RidgeError, RidgeFit, RidgeFitParams, RidgeModel, log_spaced};

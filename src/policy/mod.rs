@@ -1,19 +1,25 @@
 //! Controllers: from what the camera sees to a yaw-rate command. The networks they fly
 //! are in `nets`, the hand-made features in `features`.
 
+mod assets;
 mod e2e_controller;
 mod explanation;
 mod net_controller;
+mod onnx_controller;
+mod onnx_export;
 mod registry;
 mod ridge_controller;
 mod vae_controller;
 
+pub use assets::{AssetsError, assets_dir};
 pub use e2e_controller::{E2eController, E2eNet};
 pub use explanation::{Explanation, Reconstruction};
 pub use net_controller::{NetController, PackedNetwork};
+pub use onnx_controller::{OnnxController, onnx_name};
+pub use onnx_export::network_as_onnx;
 pub use registry::{
-    ControllerError, ControllerKind, KindInfo, Loaded, Training, VAE_ENCODER_FILE, Views,
-    assets_dir,
+    ControllerError, ControllerKind, ControllerSpec, KindInfo, Loaded, Training, VAE_ENCODER_FILE,
+    Views,
 };
 pub use ridge_controller::RidgeController;
 pub use vae_controller::{VaeController, VaeNet};
@@ -50,6 +56,11 @@ pub trait Controller {
     /// The explanation views its recordings show (default: the camera alone).
     fn views(&self) -> Views {
         Views::default()
+    }
+    /// Why it stopped commanding, once it has failed (a model that errs or gives NaN): the
+    /// flight ends at that step with this reason.
+    fn failure(&self) -> Option<String> {
+        None
     }
 }
 

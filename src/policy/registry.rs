@@ -7,8 +7,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{Controller, E2eController, RidgeController, Straight, VaeController};
-use crate::nets::{RidgeFile, WeightsError};
+use super::{
+    AssetsError, Controller, E2eController, OnnxController, RidgeController, Straight,
+    VaeController, assets_dir, onnx_name,
+};
+use crate::nets::{OCCLUSION_LABEL, OnnxError, RidgeFile, WeightsError};
 
 /// A controller kind.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -22,6 +25,8 @@ pub enum ControllerKind {
     E2e,
     /// The β-VAE's frozen encoder and an MLP head (section 3.2.3).
     Vae,
+    /// A user's ONNX network (`onnx:MODEL.onnx`), flown under its contract (docs/onnx.md).
+    Onnx,
 }
 
 /// The explanation views a controller's recordings show beside the camera (its attention
@@ -32,6 +37,8 @@ pub struct Views {
     pub network_input: bool,
     /// The VAE's reconstruction of its input.
     pub reconstruction: bool,
+    /// What its attention overlay is, as the camera view's title says (none: no overlay).
+    pub attention: Option<&'static str>,
 }
 
 /// How a controller kind learns from a pilot's labelled frames (`rivernav train` and each
@@ -46,6 +53,8 @@ pub enum Training {
     EndToEnd,
     /// Only the MLP head, on latents of the frozen β-VAE encoder (the paper freezes it).
     HeadOnFrozenEncoder,
+    /// The user's own command (`dagger --train-cmd`), which writes the next ONNX model.
+    ExternalCommand,
 }
 
 /// One row of the registry.
@@ -65,13 +74,14 @@ pub struct KindInfo {
 }
 
 /// The registry, in `ControllerKind`'s order.
-const REGISTRY: [KindInfo; 4] = [
+const REGISTRY: [KindInfo; 5] = [
     // Straight
     KindInfo {
         name: "straight",
         views: Views {
             network_input: false,
             reconstruction: false,
+            attention: None,
         },
         weights_file: None,
         training: Training::None,
@@ -83,6 +93,7 @@ const REGISTRY: [KindInfo; 4] = [
         views: Views {
             network_input: false,
             reconstruction: false,
+            attention: Some("window contributions"),
         },
         weights_file: Some("ridge.safetensors"),
         training: Training::RidgeOnFeatures,
@@ -94,6 +105,7 @@ const REGISTRY: [KindInfo; 4] = [
         views: Views {
             network_input: true,
             reconstruction: false,
+            attention: Some("Grad-CAM"),
         },
         weights_file: Some("e2e.safetensors"),
         training: Training::EndToEnd,
@@ -105,10 +117,23 @@ const REGISTRY: [KindInfo; 4] = [
         views: Views {
             network_input: true,
             reconstruction: true,
+            attention: Some("Grad-CAM"),
         },
         weights_file: Some("vae_head.safetensors"),
         training: Training::HeadOnFrozenEncoder,
         colour: [40, 110, 200],
+    },
+    // Onnx
+    KindInfo {
+        name: "onnx",
+        views: Views {
+            network_input: true,
+            reconstruction: false,
+            attention: Some(OCCLUSION_LABEL),
+        },
+        weights_file: Some("model.onnx"),
+        training: Training::ExternalCommand,
+        colour: [40, 150, 90],
     },
 ];
 
@@ -119,7 +144,7 @@ pub const VAE_ENCODER_FILE: &str = "vae.safetensors";
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
     /// Not a controller rivernav knows.
-    #[error("unknown controller '{name}': available: {}", ControllerKind::names().join(", "))]
+    #[error("unknown controller '{name}': available: {}, onnx:MODEL.onnx (or a path ending in .onnx)", ControllerKind::BUILT_IN.map(ControllerKind::name).join(", "))]
     Unknown {
         /// What was asked for.
         name: String,
@@ -141,6 +166,30 @@ pub enum ControllerError {
     /// The weights could not be loaded.
     #[error(transparent)]
     Weights(#[from] WeightsError),
+    /// A kind with no network to write as ONNX.
+    #[error("'{name}' has no network to export as ONNX: use e2e or vae")]
+    NotExportable {
+        /// The controller.
+        name: String,
+    },
+    /// rivernav's network could not be written as ONNX.
+    #[error("writing {name}'s network as ONNX: {source}")]
+    Export {
+        /// The controller.
+        name: String,
+        /// Why.
+        #[source]
+        source: candle_core::Error,
+    },
+    /// `onnx` named without its model.
+    #[error("'onnx' needs its model: --controller onnx:MODEL.onnx")]
+    NoModel,
+    /// The ONNX model could not be loaded, or does not keep its contract.
+    #[error(transparent)]
+    Onnx(#[from] OnnxError),
+    /// The shipped weights could not be written out.
+    #[error(transparent)]
+    Assets(#[from] AssetsError),
 }
 
 /// A built controller and the SHA-256 of its weights file (none for `straight`).
@@ -153,7 +202,15 @@ pub struct Loaded {
 
 impl ControllerKind {
     /// Every kind.
-    pub const ALL: [ControllerKind; 4] = [Self::Straight, Self::Ridge, Self::E2e, Self::Vae];
+    pub const ALL: [ControllerKind; 5] = [
+        Self::Straight,
+        Self::Ridge,
+        Self::E2e,
+        Self::Vae,
+        Self::Onnx,
+    ];
+    /// rivernav's own kinds (all but `onnx`).
+    pub const BUILT_IN: [ControllerKind; 4] = [Self::Straight, Self::Ridge, Self::E2e, Self::Vae];
     /// The kinds that learn, in the paper's group order (Table 2's groups 1–3).
     pub const LEARNED: [ControllerKind; 3] = [Self::Ridge, Self::E2e, Self::Vae];
 
@@ -165,11 +222,6 @@ impl ControllerKind {
     /// Its name, as `--controller` takes it.
     pub const fn name(self) -> &'static str {
         self.info().name
-    }
-
-    /// Every kind's name.
-    pub fn names() -> Vec<&'static str> {
-        Self::ALL.map(Self::name).to_vec()
     }
 
     /// The kind called `name`.
@@ -211,46 +263,49 @@ impl ControllerKind {
     /// Builds the controller; `weights` overrides the shipped file (for `vae`, the MLP
     /// head; its encoder is `vae.safetensors` beside it, else the shipped one).
     pub fn load(self, weights: Option<&Path>) -> Result<Loaded, ControllerError> {
-        let weights_path = || -> Result<PathBuf, ControllerError> {
-            match weights {
-                Some(p) => Ok(p.to_path_buf()),
-                None => shipped(self.name(), self.weights_file().unwrap_or_default()),
-            }
-        };
         Ok(match self {
             Self::Straight => Loaded {
                 controller: Box::new(Straight { yaw_rate_dps: 0.0 }),
                 weights_sha256: None,
             },
+            Self::Onnx => {
+                let c = OnnxController::load(weights.ok_or(ControllerError::NoModel)?)?;
+                Loaded {
+                    weights_sha256: Some(c.model().sha256.clone()),
+                    controller: Box::new(c),
+                }
+            }
             Self::Ridge => {
-                let file = RidgeFile::load(weights_path()?)?;
+                let file = RidgeFile::load(self.weights_path(weights)?)?;
                 Loaded {
                     weights_sha256: file.sha256.clone(),
                     controller: Box::new(RidgeController::new(file.model)),
                 }
             }
             Self::E2e => {
-                let c = E2eController::load(weights_path()?)?;
+                let c = E2eController::load(self.weights_path(weights)?)?;
                 Loaded {
                     weights_sha256: c.model().sha256.clone(),
                     controller: Box::new(c),
                 }
             }
             Self::Vae => {
-                let head = weights_path()?;
-                let beside = head.with_file_name(VAE_ENCODER_FILE);
-                let encoder = if beside.exists() {
-                    beside
-                } else {
-                    shipped(self.name(), VAE_ENCODER_FILE)?
-                };
-                let c = VaeController::load(&encoder, &head)?;
+                let head = self.weights_path(weights)?;
+                let c = VaeController::load(&encoder_for(&head)?, &head)?;
                 Loaded {
                     weights_sha256: c.head().sha256.clone(),
                     controller: Box::new(c),
                 }
             }
         })
+    }
+
+    /// `weights`, else the shipped weights file of this kind.
+    pub(super) fn weights_path(self, weights: Option<&Path>) -> Result<PathBuf, ControllerError> {
+        match weights {
+            Some(p) => Ok(p.to_path_buf()),
+            None => shipped(self.name(), self.weights_file().unwrap_or_default()),
+        }
     }
 
     /// Builds the controller from the weights a training wrote into `dir`.
@@ -262,21 +317,19 @@ impl ControllerKind {
     }
 }
 
-/// The folder of shipped weights: `$RIVERNAV_ASSETS`, else `./assets` when it exists, else
-/// the source tree's `assets/`.
-pub fn assets_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("RIVERNAV_ASSETS") {
-        return PathBuf::from(dir);
+/// The VAE encoder flown with the head `head`: `vae.safetensors` beside it, else the
+/// shipped one.
+pub(super) fn encoder_for(head: &Path) -> Result<PathBuf, ControllerError> {
+    let beside = head.with_file_name(VAE_ENCODER_FILE);
+    if beside.exists() {
+        Ok(beside)
+    } else {
+        shipped(ControllerKind::Vae.name(), VAE_ENCODER_FILE)
     }
-    let local = PathBuf::from("assets");
-    if local.join(VAE_ENCODER_FILE).exists() {
-        return local;
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets")
 }
 
 fn shipped(name: &str, file: &str) -> Result<PathBuf, ControllerError> {
-    let path = assets_dir().join(file);
+    let path = assets_dir()?.join(file);
     if path.exists() {
         Ok(path)
     } else {
@@ -284,6 +337,62 @@ fn shipped(name: &str, file: &str) -> Result<PathBuf, ControllerError> {
             name: name.to_string(),
             path,
         })
+    }
+}
+
+/// A controller as the command line names it: a kind, with the weights (or, for `onnx`, the
+/// model) it flies instead of the shipped ones.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ControllerSpec {
+    /// The kind.
+    pub kind: ControllerKind,
+    /// Its weights or model file (none: the shipped weights).
+    pub weights: Option<PathBuf>,
+}
+
+impl ControllerSpec {
+    /// A kind with its shipped weights.
+    pub fn shipped(kind: ControllerKind) -> Self {
+        Self {
+            kind,
+            weights: None,
+        }
+    }
+
+    /// `straight`, `ridge`, `e2e`, `vae`, `onnx:MODEL.onnx`, or a path ending in `.onnx`.
+    pub fn parse(text: &str) -> Result<Self, ControllerError> {
+        if let Some(model) = text.strip_prefix("onnx:") {
+            if model.is_empty() {
+                return Err(ControllerError::NoModel);
+            }
+            return Ok(Self {
+                kind: ControllerKind::Onnx,
+                weights: Some(PathBuf::from(model)),
+            });
+        }
+        if text.ends_with(".onnx") {
+            return Ok(Self {
+                kind: ControllerKind::Onnx,
+                weights: Some(PathBuf::from(text)),
+            });
+        }
+        match ControllerKind::parse(text)? {
+            ControllerKind::Onnx => Err(ControllerError::NoModel),
+            kind => Ok(Self::shipped(kind)),
+        }
+    }
+
+    /// Its flight id: the kind's name, or an ONNX model's file stem.
+    pub fn id(&self) -> String {
+        match (self.kind, &self.weights) {
+            (ControllerKind::Onnx, Some(model)) => onnx_name(model),
+            (kind, _) => kind.name().to_string(),
+        }
+    }
+
+    /// Builds it (see `ControllerKind::load`).
+    pub fn load(&self) -> Result<Loaded, ControllerError> {
+        self.kind.load(self.weights.as_deref())
     }
 }
 
@@ -299,8 +408,27 @@ mod tests {
         let err = ControllerKind::parse("nope").err().map(|e| e.to_string());
         assert_eq!(
             err.as_deref(),
-            Some("unknown controller 'nope': available: straight, ridge, e2e, vae")
+            Some(
+                "unknown controller 'nope': available: straight, ridge, e2e, vae, onnx:MODEL.onnx (or a path ending in .onnx)"
+            )
         );
         assert!(ControllerKind::parse_learned("straight").is_err());
+        let spec = ControllerSpec::parse("onnx:models/my policy.onnx").unwrap();
+        assert_eq!(spec.kind, ControllerKind::Onnx);
+        assert_eq!(spec.id(), "my_policy");
+        assert_eq!(
+            ControllerSpec::parse("out/e2e.onnx").unwrap().id(),
+            "onnx-e2e"
+        );
+        assert_eq!(
+            ControllerSpec::parse("vae").unwrap(),
+            ControllerSpec::shipped(ControllerKind::Vae)
+        );
+        for needs_model in ["onnx", "onnx:"] {
+            assert!(matches!(
+                ControllerSpec::parse(needs_model),
+                Err(ControllerError::NoModel)
+            ));
+        }
     }
 }

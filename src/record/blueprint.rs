@@ -21,17 +21,20 @@ fn map_view(ids: &[String]) -> Spatial2DView {
         .with_contents(contents)
 }
 
-fn camera_view(id: &str) -> Spatial2DView {
-    Spatial2DView::new(format!("{id}: camera + attention"))
-        .with_origin(format!("/{}", flight_entity(id, schema::CAMERA)))
+fn camera_view(id: &str, views: Views) -> Spatial2DView {
+    let title = match views.attention {
+        Some(attention) => format!("{id}: camera + {attention}"),
+        None => format!("{id}: camera"),
+    };
+    Spatial2DView::new(title).with_origin(format!("/{}", flight_entity(id, schema::CAMERA)))
 }
 
 /// The camera with its attention overlay, then the controller's other views.
 fn camera_row(id: &str, views: Views) -> Horizontal {
-    let mut row = vec![ContainerLike::from(camera_view(id))];
+    let mut row = vec![ContainerLike::from(camera_view(id, views))];
     if views.network_input {
         row.push(ContainerLike::from(
-            Spatial2DView::new(format!("{id}: network input 64×64"))
+            Spatial2DView::new(format!("{id}: network input"))
                 .with_origin(format!("/{}", flight_entity(id, schema::NETWORK_INPUT))),
         ));
     }
@@ -115,8 +118,11 @@ pub fn flight_blueprint(id: &str, views: Views) -> Blueprint {
 }
 
 /// The layout of a comparison: on top the shared map, all commands on one time axis and
-/// the summary table; below, one column per flight with its camera and yaw plot.
-pub fn compare_blueprint(ids: &[String]) -> Blueprint {
+/// the summary table; below, one column per flight with its camera and yaw plot. Each
+/// flight comes with what its controller's recordings show.
+pub fn compare_blueprint(flights: &[(String, Views)]) -> Blueprint {
+    let ids: Vec<String> = flights.iter().map(|(id, _)| id.clone()).collect();
+    let ids = ids.as_slice();
     let all_commands = TimeSeriesView::new("All commands (deg/s)")
         .with_origin("/")
         .with_contents(ids.iter().flat_map(|id| {
@@ -138,9 +144,9 @@ pub fn compare_blueprint(ids: &[String]) -> Blueprint {
         ])),
     ])
     .with_column_shares([0.55, 0.45]);
-    let columns = Horizontal::new(ids.iter().map(|id| {
+    let columns = Horizontal::new(flights.iter().map(|(id, views)| {
         ContainerLike::from(Vertical::new([
-            ContainerLike::from(camera_view(id)),
+            ContainerLike::from(camera_view(id, *views)),
             ContainerLike::from(yaw_view(
                 format!("{id}: yaw rate (deg/s)"),
                 std::slice::from_ref(id),

@@ -28,6 +28,15 @@ pub enum RunError {
         #[source]
         source: SensorError,
     },
+    /// The controller failed (a model that errs or gives NaN); the flight stopped at that
+    /// step (what was recorded is kept, with the failure in its events).
+    #[error("the controller failed at step {step}: {reason}")]
+    Agent {
+        /// The step.
+        step: u64,
+        /// What the controller said.
+        reason: String,
+    },
     /// A step hook failed (writing a step log, say).
     #[error("at step {step} of the flight")]
     Hook {
@@ -230,6 +239,13 @@ impl<'a> FlightRun<'a> {
                 failed = Some(RunError::Hook {
                     step: record.step,
                     source,
+                });
+                break;
+            }
+            if let Some(reason) = episode.agent().and_then(|a| a.failure()) {
+                failed = Some(RunError::Agent {
+                    step: record.step,
+                    reason,
                 });
                 break;
             }

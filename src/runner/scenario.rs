@@ -2,7 +2,6 @@
 //! from the same start (`rivernav fly`, `compare`, `demo`, `baseline`, `bench record`).
 
 use std::cell::{RefCell, RefMut};
-use std::path::Path;
 
 use rerun::RecordingStream;
 
@@ -12,7 +11,7 @@ use super::recording::{RecordInto, TOPDOWN_PX};
 use crate::camera::{Camera, CameraError, CameraParams};
 use crate::episode::EpisodeConfig;
 use crate::pilot::{Pilot, PilotProfile};
-use crate::policy::ControllerKind;
+use crate::policy::ControllerSpec;
 use crate::record::{RecordError, log_map};
 use crate::world::World;
 
@@ -64,21 +63,19 @@ impl Scenario {
 
     /// The flight id of `controller` (the pilot's name when it flies alone; the expert if
     /// no pilot was named).
-    pub fn flight_id(&self, controller: Option<ControllerKind>) -> String {
+    pub fn flight_id(&self, controller: Option<&ControllerSpec>) -> String {
         controller
-            .map(|c| c.name().to_string())
+            .map(ControllerSpec::id)
             .or_else(|| self.pilot.as_ref().map(|p| p.name.clone()))
             .unwrap_or_else(|| "expert".into())
     }
 
-    /// Flies once: `controller` (with `weights` instead of the shipped ones; watched by
-    /// the pilot, if any) or the pilot alone (the expert if none was named), recorded into
+    /// Flies once: `controller` (watched by the pilot, if any) or the pilot alone (the expert if none was named), recorded into
     /// `stream` when given. The camera renders when the controller sees or the flight is
     /// recorded.
     pub fn fly(
         &self,
-        controller: Option<ControllerKind>,
-        weights: Option<&Path>,
+        controller: Option<&ControllerSpec>,
         stream: Option<&RecordingStream>,
         hooks: Vec<&mut dyn StepHook>,
     ) -> Result<Flown, RunError> {
@@ -86,11 +83,11 @@ impl Scenario {
             (None, None) => Some(PilotProfile::expert()),
             (p, _) => p.clone(),
         };
-        let needs_camera = stream.is_some() || controller.is_some_and(ControllerKind::needs_camera);
+        let needs_camera = stream.is_some() || controller.is_some_and(|c| c.kind.needs_camera());
         let mut camera = needs_camera.then(|| self.camera()).transpose()?;
         let mut run = FlightRun::new(&self.world, &self.map, self.config.clone());
-        if let Some(kind) = controller {
-            run = run.loaded(kind.load(weights).map_err(Box::new)?);
+        if let Some(spec) = controller {
+            run = run.loaded(spec.load().map_err(Box::new)?);
         }
         if let Some(p) = pilot {
             run = run.pilot(Pilot::new(p, self.config.seed));

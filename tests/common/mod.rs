@@ -1,5 +1,7 @@
-//! Scene builders shared by the integration tests.
+//! Scene builders shared by the integration tests, and the binary as a user runs it.
 #![allow(dead_code)]
+
+use std::process::Command;
 
 use nalgebra::Vector3;
 use rivernav::episode::{EpisodeConfig, Start, StepRecord, Summary};
@@ -92,4 +94,17 @@ pub fn config(seed: u64) -> EpisodeConfig {
         start: Start::RiverStart,
         ..Default::default()
     }
+}
+
+/// Runs the `rivernav` binary with `args`: whether it succeeded, its stdout and its stderr.
+pub fn rivernav(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args(args)
+        .output()
+        .expect("run rivernav");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
