@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 
 /// The library's modules, top layer first; modules on one line are one layer.
 const LAYERS: &[&[&str]] = &[
-    &["flight", "world", "files", "seed", "threads", "errors"],
+    &[
+        "flight", "world", "files", "seed", "threads", "errors", "cpu",
+    ],
     &["failure", "pilot"],
     &["observation"],
     &["camera", "features"],

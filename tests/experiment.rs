@@ -161,6 +161,38 @@ fn shards_merged_equal_the_unsharded_study() {
         without_timings(&merged.join("report/results.json")),
         without_timings(&report.join("results.json"))
     );
+    // The merge keeps which CPUs ran the units, and says when their kernels differ.
+    let cpus: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(merged.join("cpus.json")).unwrap()).unwrap();
+    assert_eq!(cpus.as_array().unwrap().len(), 1, "{cpus}");
+    assert_eq!(cpus[0]["shards"].as_array().unwrap().len(), 2, "{cpus}");
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("different vector extensions"));
+    let unit = std::fs::read_dir(shard("1").join("units"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let timing = unit.join("timing.json");
+    let mut t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&timing).unwrap()).unwrap();
+    t["cpu"]["extensions"] = serde_json::json!(["sse2"]);
+    std::fs::write(&timing, serde_json::to_vec(&t).unwrap()).unwrap();
+    let mixed = rivernav(&[
+        "experiment",
+        "merge",
+        shard("0").to_str().unwrap(),
+        shard("1").to_str().unwrap(),
+        "--out",
+        dir.path().join("mixed").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&mixed.stderr);
+    assert!(
+        mixed.status.success()
+            && err.contains("different vector extensions")
+            && err.contains("sse2"),
+        "{err}"
+    );
 
     assert_resumes("smoke", &whole, 5);
 }

@@ -4,8 +4,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::Cpu;
 use crate::camera::{Camera, CameraError, CameraParams};
+use crate::cpu::Cpu;
 use crate::episode::spawn_state;
 use crate::flight::FlightParams;
 use crate::world::{SpecError, World, resolve};

@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::Cpu;
+use crate::cpu::Cpu;
 use crate::features::FeatureExtractor;
 use crate::nets::{
     BetaVae, MlpHead, MlpHeadConfig, Model, OnnxError, ResNet8, ResNet8Config, TrainConfig,

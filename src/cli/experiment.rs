@@ -55,8 +55,26 @@ pub fn run(c: &ExperimentCommand) -> anyhow::Result<()> {
     match c {
         ExperimentCommand::Paper(a) => paper(a),
         ExperimentCommand::Merge(a) => {
-            let report = merge(&a.shards, &a.out)?;
-            println!("{}", report.display());
+            let merged = merge(&a.shards, &a.out)?;
+            if merged.mixed_kernels() {
+                let listed: Vec<String> = merged
+                    .cpus
+                    .iter()
+                    .map(|(cpu, dirs)| {
+                        let dirs: Vec<String> =
+                            dirs.iter().map(|d| d.display().to_string()).collect();
+                        format!("{cpu} ({})", dirs.join(", "))
+                    })
+                    .collect();
+                eprintln!(
+                    "warning: the shards ran on CPUs with different vector extensions: {}. The \
+                     networks' matrix kernels (AVX-512 or AVX2) round differently, so units can \
+                     differ in their last digits with the node that ran them; {} lists them",
+                    listed.join("; "),
+                    a.out.join("cpus.json").display()
+                );
+            }
+            println!("{}", merged.report.display());
             Ok(())
         }
     }

@@ -25,6 +25,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
+use crate::cpu::Cpu;
 use crate::dagger::DaggerError;
 use crate::files::write_atomically;
 
@@ -174,7 +175,10 @@ pub fn run_study(
             })?;
             write_json(
                 &dir.join("timing.json"),
-                &serde_json::json!({ "wall_s": started.elapsed().as_secs_f64() }),
+                &Timing {
+                    wall_s: started.elapsed().as_secs_f64(),
+                    cpu: Some(Cpu::here()),
+                },
             )?;
             write_json(&path, &result)?;
         }
@@ -186,11 +190,45 @@ pub fn run_study(
     })
 }
 
+/// A unit's wall time and the CPU it ran on (`units/NAME/timing.json`, apart from its
+/// results, which must not depend on either).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// The CPU (none in studies written before it was kept).
+    #[serde(default)]
+    pub cpu: Option<Cpu>,
+}
+
+/// What `merge` wrote.
+#[derive(Debug, Clone)]
+pub struct Merged {
+    /// The report.
+    pub report: PathBuf,
+    /// Each distinct CPU that ran units, with the shard folders it ran in.
+    pub cpus: Vec<(Cpu, Vec<PathBuf>)>,
+}
+
+impl Merged {
+    /// Whether the units ran on CPUs with different vector extensions: the networks'
+    /// matrix kernels (AVX-512 or AVX2) then round differently, so a unit's figures can
+    /// differ in their last digits with the node that ran it.
+    pub fn mixed_kernels(&self) -> bool {
+        let mut ext: Vec<&Vec<String>> = self.cpus.iter().map(|(c, _)| &c.extensions).collect();
+        ext.sort();
+        ext.dedup();
+        ext.len() > 1
+    }
+}
+
 /// Merges shard folders into `out`: checks they ran the same scale and, together, every
-/// unit; copies the results; writes the report.
-pub fn merge(shards: &[PathBuf], out: &Path) -> Result<PathBuf, StudyError> {
+/// unit; copies the results and the units' timings; keeps which CPUs ran them
+/// (`out/cpus.json`); writes the report.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged, StudyError> {
     let mut scale: Option<Scale> = None;
     let mut found: BTreeMap<String, PathBuf> = BTreeMap::new();
+    let mut cpus: Vec<(Cpu, Vec<PathBuf>)> = Vec::new();
     for dir in shards {
         let study: StudyFile = read_json(&dir.join("study.json"))?;
         match &scale {
@@ -207,7 +245,15 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<PathBuf, StudyError> {
         for unit in study.scale.units() {
             let p = result_path(dir, &unit);
             if p.exists() {
-                found.entry(unit).or_insert(p);
+                found.entry(unit).or_insert(p.clone());
+                let timing = p.with_file_name("timing.json");
+                if let Some(cpu) = read_json::<Timing>(&timing).ok().and_then(|t| t.cpu) {
+                    match cpus.iter_mut().find(|(c, _)| *c == cpu) {
+                        Some((_, dirs)) if dirs.contains(dir) => {}
+                        Some((_, dirs)) => dirs.push(dir.clone()),
+                        None => cpus.push((cpu, vec![dir.clone()])),
+                    }
+                }
             }
         }
     }
@@ -229,9 +275,22 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<PathBuf, StudyError> {
     for (unit, from) in &found {
         let bytes = read_file(from)?;
         write_atomically(&result_path(out, unit), &bytes)?;
+        let timing = from.with_file_name("timing.json");
+        if timing.exists() {
+            let to = result_path(out, unit).with_file_name("timing.json");
+            write_atomically(&to, &read_file(&timing)?)?;
+        }
     }
+    let listed: Vec<serde_json::Value> = cpus
+        .iter()
+        .map(|(cpu, dirs)| serde_json::json!({ "cpu": cpu, "shards": dirs }))
+        .collect();
+    write_json(&out.join("cpus.json"), &listed)?;
     let results = read_results(out, &all)?;
-    Ok(write_report(&scale, &results, out)?)
+    Ok(Merged {
+        report: write_report(&scale, &results, out)?,
+        cpus,
+    })
 }
 
 fn read_results(out: &Path, units: &[String]) -> Result<BTreeMap<String, UnitResult>, StudyError> {
