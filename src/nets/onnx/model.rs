@@ -24,12 +24,8 @@ pub struct OnnxModel {
     path: PathBuf,
     /// How it sees and what it says.
     pub contract: Contract,
-    /// Where the contract came from (the sidecar's path, the metadata, or the defaults).
-    pub contract_source: String,
     /// SHA-256 of the file.
     pub sha256: String,
-    /// The image input's name.
-    pub input_name: String,
     /// The output's name.
     pub output_name: String,
     single: Plan,
@@ -48,7 +44,7 @@ impl OnnxModel {
         let proto = tract_onnx::onnx()
             .proto_model_for_read(&mut &bytes[..])
             .map_err(|e| bad("is not a readable ONNX model", format!("{e:#}")))?;
-        let (contract, contract_source) = find_contract(path, &proto)?;
+        let contract = find_contract(path, &proto)?;
         let inputs = graph_inputs(&proto);
         let expected_inputs = 1 + usize::from(contract.input.previous_command);
         if inputs.len() != expected_inputs {
@@ -80,10 +76,8 @@ impl OnnxModel {
         let single = plan(&proto, &contract).map_err(|r| bad("cannot be run", r))?;
         let model = Self {
             path: path.to_path_buf(),
-            input_name: inputs[0].name.clone(),
             output_name,
             contract,
-            contract_source,
             sha256: sha256_hex(&bytes),
             single,
         };
@@ -188,7 +182,7 @@ fn read_model(path: &Path) -> Result<Vec<u8>, OnnxError> {
 }
 
 /// The sidecar `MODEL.json`, else the metadata entry, else the defaults.
-fn find_contract(path: &Path, proto: &ModelProto) -> Result<(Contract, String), OnnxError> {
+fn find_contract(path: &Path, proto: &ModelProto) -> Result<Contract, OnnxError> {
     let sidecar = path.with_extension("json");
     let bad = |origin: String, reason: String| OnnxError::Contract {
         path: path.to_path_buf(),
@@ -196,18 +190,16 @@ fn find_contract(path: &Path, proto: &ModelProto) -> Result<(Contract, String), 
         reason,
     };
     if sidecar.is_file() {
-        let where_ = sidecar.display().to_string();
+        let origin = sidecar.display().to_string();
         let text =
-            std::fs::read_to_string(&sidecar).map_err(|e| bad(where_.clone(), e.to_string()))?;
-        let c = Contract::parse(&text).map_err(|r| bad(where_.clone(), r))?;
-        return Ok((c, where_));
+            std::fs::read_to_string(&sidecar).map_err(|e| bad(origin.clone(), e.to_string()))?;
+        return Contract::parse(&text).map_err(|r| bad(origin, r));
     }
     if let Some(entry) = proto.metadata_props.iter().find(|e| e.key == CONTRACT_KEY) {
-        let where_ = format!("its metadata '{CONTRACT_KEY}'");
-        let c = Contract::parse(&entry.value).map_err(|r| bad(where_.clone(), r))?;
-        return Ok((c, where_));
+        return Contract::parse(&entry.value)
+            .map_err(|r| bad(format!("its metadata '{CONTRACT_KEY}'"), r));
     }
-    Ok((Contract::default(), "the defaults (docs/onnx.md)".into()))
+    Ok(Contract::default())
 }
 
 /// The graph's real inputs: its inputs less its initializers (older exporters list both).
