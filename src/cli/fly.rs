@@ -300,10 +300,10 @@ impl StepLog {
 pub fn run(args: &FlyArgs) -> anyhow::Result<()> {
     let scenario = args.flight.scenario()?;
     // Refuse bad weights before creating any output.
-    let controller = args.controller.as_ref().map(|c| ControllerSpec {
-        kind: c.kind,
-        weights: args.weights.clone().or_else(|| c.weights.clone()),
-    });
+    let controller = args
+        .controller
+        .as_ref()
+        .map(|c| c.with_weights(args.weights.as_deref()));
     let views = match &controller {
         Some(spec) => spec.load()?.controller.views(),
         None => Default::default(),

@@ -68,14 +68,10 @@ pub fn replay_mcap(args: &ReplayMcapArgs) -> anyhow::Result<()> {
     let source = McapSource::open(&args.file)?;
     // Refuse a bad topic before loading weights or creating the output.
     let topic = source.choose(args.topic.as_deref())?;
-    let spec = ControllerSpec {
-        kind: args.controller.kind,
-        weights: args
-            .weights
-            .clone()
-            .or_else(|| args.controller.weights.clone()),
-    };
-    let loaded = spec.load()?;
+    let loaded = args
+        .controller
+        .with_weights(args.weights.as_deref())
+        .load()?;
     let mut controller = loaded.controller;
     if let Some(why) = &source.truncated {
         eprintln!("warning: '{}': {why}", args.file.display());

@@ -27,5 +27,5 @@ pub use run::{
 };
 pub use samples::{Keep, SampleKeeper};
 pub use timing::{TimedCamera, Timings};
-pub use trainer::{TrainerCommand, TrainerError, run_trainer, write_trainer_dataset};
+pub use trainer::{TrainerCommand, TrainerError};
 pub use views::collect_views;

@@ -382,6 +382,16 @@ impl ControllerSpec {
         }
     }
 
+    /// The same kind flying `weights` instead, when given (`--weights FILE`).
+    pub fn with_weights(&self, weights: Option<&Path>) -> Self {
+        Self {
+            kind: self.kind,
+            weights: weights
+                .map(Path::to_path_buf)
+                .or_else(|| self.weights.clone()),
+        }
+    }
+
     /// Its flight id: the kind's name, or an ONNX model's file stem.
     pub fn id(&self) -> String {
         match (self.kind, &self.weights) {
