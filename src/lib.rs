@@ -27,6 +27,7 @@ pub mod observation;
 pub mod pilot;
 pub mod policy;
 pub mod record;
+pub mod refly;
 pub mod runner;
 pub mod seed;
 pub mod threads;

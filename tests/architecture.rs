@@ -22,7 +22,7 @@ const LAYERS: &[&[&str]] = &[
     &["dagger"],
     &["experiment", "bench"],
     &["inspect"],
-    &["mcap"],
+    &["mcap", "refly"],
 ];
 
 fn layer_of(module: &str) -> Option<usize> {

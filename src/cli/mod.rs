@@ -10,6 +10,7 @@ mod fly;
 mod hotspots;
 mod maps;
 mod mcap;
+mod refly;
 mod snapshot;
 mod train;
 mod view;
@@ -48,6 +49,9 @@ enum Command {
     /// Intervention-based DAgger: the pilot demonstrates, then watches the agent, takes
     /// over when it is about to fail, and the policy is retrained on the takeovers.
     Dagger(dagger::DaggerArgs),
+    /// Re-fly a recorded flight from a time with another controller or a pilot; the
+    /// original and the branch side by side in one recording.
+    Refly(refly::ReflyArgs),
     /// Write a flight recording as MCAP with Foxglove's schemas (opens in Foxglove and Rerun).
     ExportMcap(mcap::ExportMcapArgs),
     /// Run a controller over the camera images of an MCAP file into a recording.
@@ -93,5 +97,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::ExportMcap(a) => mcap::export(&a),
         Command::ReplayMcap(a) => mcap::replay_mcap(&a),
         Command::ExportOnnx(a) => export_onnx::run(&a),
+        Command::Refly(a) => refly::run(&a),
     }
 }

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::failure::FailureRules;
 use crate::flight::FlightParams;
+use crate::policy::ControllerSpec;
 
 /// Where a flight starts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -95,30 +96,52 @@ pub struct FlightMeta {
     pub config: EpisodeConfig,
     /// Controller name, if an agent flew.
     pub controller: Option<String>,
+    /// The controller as `--controller` names it, with its weights or model file (absolute),
+    /// when it was built from the registry (recordings before 0.2 lack it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller_spec: Option<ControllerSpec>,
     /// SHA-256 of the controller's weights file, if it has one.
     pub weights_sha256: Option<String>,
     /// Pilot profile, if a pilot flew or watched.
     pub pilot: Option<crate::pilot::PilotProfile>,
+    /// A person steered it in the live app (their commands are recorded, not re-simulated).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub person: bool,
+    /// It is a branch of another flight, re-flown from a step by someone else.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<BranchMeta>,
+}
+
+/// Who flew a branch, from which step.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct BranchMeta {
+    /// The first step the successor flew.
+    pub at_step: u64,
+    /// Its controller's name, when a controller took over.
+    pub controller: Option<String>,
+    /// That controller as `--controller` names it.
+    pub controller_spec: Option<ControllerSpec>,
+    /// SHA-256 of its weights.
+    pub weights_sha256: Option<String>,
+    /// The pilot, when a pilot took over alone.
+    pub pilot: Option<crate::pilot::PilotProfile>,
 }
 
 impl FlightMeta {
-    /// The metadata of a flight of `controller` (with the SHA-256 of its weights) and/or
-    /// `pilot` over `map` (as given), generated as `map_spec`, under `config`.
-    pub fn new(
-        map: &str,
-        map_spec: &crate::world::MapSpec,
-        config: &EpisodeConfig,
-        controller: Option<(&str, Option<&str>)>,
-        pilot: Option<&crate::pilot::PilotProfile>,
-    ) -> Self {
+    /// The metadata of a flight over `map` (as given), generated as `map_spec`, under
+    /// `config`, that nobody flies yet (the runner fills in who does).
+    pub fn new(map: &str, map_spec: &crate::world::MapSpec, config: &EpisodeConfig) -> Self {
         Self {
             rivernav_version: crate::VERSION.into(),
             map: map.to_string(),
             map_spec: map_spec.clone(),
             config: config.clone(),
-            controller: controller.map(|(name, _)| name.to_string()),
-            weights_sha256: controller.and_then(|(_, sha)| sha.map(str::to_string)),
-            pilot: pilot.cloned(),
+            controller: None,
+            controller_spec: None,
+            weights_sha256: None,
+            pilot: None,
+            person: false,
+            branch: None,
         }
     }
 }

@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use super::branch::{Branch, Successor};
 use super::{EpisodeConfig, Event, OnFailure, StepRecord, Summary};
 use crate::failure::{Verdict, check};
 use crate::flight::{FlightParams, FlightState, integrate};
@@ -17,7 +18,8 @@ use crate::world::{RiverCoord, World};
 pub const CLEARANCE_REACH_M: f32 = 5.0;
 
 /// One flight over a world. Who flies is set by what it is given: an agent alone, a pilot
-/// alone, or an agent watched by a pilot (intervention-based DAgger).
+/// alone, an agent watched by a pilot (intervention-based DAgger), or a person at the stick
+/// (alone, or watching the agent and taking over while they steer).
 pub struct Episode<'a> {
     world: &'a World,
     config: EpisodeConfig,
@@ -28,6 +30,10 @@ pub struct Episode<'a> {
     sensor: Option<&'a mut dyn Sensor>,
     supervision: Supervision,
     pilot_takes_over: bool,
+    /// A person steers instead of a simulated pilot: each step's stick decides who flies.
+    person: bool,
+    /// Who takes the flight over at a later step (re-fly from here).
+    branch: Option<Branch<'a>>,
     rng: ChaCha8Rng,
     frame: Option<Frame>,
     /// A respawn happened: the agent forgets its earlier frames before the next one (not at
@@ -55,6 +61,8 @@ impl<'a> Episode<'a> {
             sensor: None,
             supervision: Supervision::default(),
             pilot_takes_over: true,
+            person: false,
+            branch: None,
             rng,
             frame: None,
             reset_agent: false,
@@ -92,6 +100,21 @@ impl<'a> Episode<'a> {
     pub fn with_labelling_pilot(mut self, pilot: Pilot) -> Self {
         self.pilot = Some(pilot);
         self.pilot_takes_over = false;
+        self
+    }
+
+    /// Puts a person at the stick instead of a simulated pilot: while the stick is held
+    /// (`step_with`'s `stick_dps`), the person flies with that command; released, the
+    /// agent flies again (with no agent the UAV holds its heading).
+    pub fn with_person(mut self) -> Self {
+        self.person = true;
+        self.pilot = None;
+        self
+    }
+
+    /// Hands the flight to `branch`'s successor at its step; until then it watches.
+    pub fn with_branch(mut self, branch: Branch<'a>) -> Self {
+        self.branch = Some(branch);
         self
     }
 
@@ -138,15 +161,24 @@ impl<'a> Episode<'a> {
 
     /// Runs one control step; `None` once the flight has ended.
     pub fn step(&mut self) -> Option<StepRecord> {
-        self.step_with(0.0)
+        self.step_with(0.0, None)
     }
 
     /// Runs one control step with `extra_dps` added to the command flown (a perturbation:
-    /// the commands recorded for agent and pilot stay as they decided); `None` once the
-    /// flight has ended, also when the sensor failed to give a frame (`take_sensor_error`).
-    pub fn step_with(&mut self, extra_dps: f32) -> Option<StepRecord> {
+    /// the commands recorded for agent and pilot stay as they decided) and, with a person at
+    /// the stick, `stick_dps` as what they steer (none: hands off); `None` once the flight
+    /// has ended, also when the sensor failed to give a frame (`take_sensor_error`).
+    pub fn step_with(&mut self, extra_dps: f32, stick_dps: Option<f32>) -> Option<StepRecord> {
         if self.done {
             return None;
+        }
+        if self
+            .branch
+            .as_ref()
+            .is_some_and(|b| b.at_step == self.summary.steps)
+            && let Some(b) = self.branch.take()
+        {
+            self.hand_over(b.successor);
         }
         let world = self.world;
         let flight = &self.config.flight.clone();
@@ -158,6 +190,13 @@ impl<'a> Episode<'a> {
             && let Some(a) = self.agent.as_mut()
         {
             a.reset();
+            if let Some(Branch {
+                successor: Successor::Agent(next),
+                ..
+            }) = self.branch.as_mut()
+            {
+                next.reset();
+            }
         }
         // Observe.
         self.frame = self.sensor.as_mut().map(|s| s.observe(world, &observed));
@@ -175,12 +214,41 @@ impl<'a> Episode<'a> {
             .agent
             .as_mut()
             .map(|a| flight.clamp_command(a.command(&obs)));
-        let pilot_dps = self
-            .pilot
-            .as_mut()
-            .map(|p| p.command(world, &observed, flight));
+        let pilot_dps = match self.person {
+            true => stick_dps.map(|c| flight.clamp_command(c)),
+            false => self
+                .pilot
+                .as_mut()
+                .map(|p| p.command(world, &observed, flight)),
+        };
+        // A successor watches: it decides too, and nobody flies what it says.
+        match self.branch.as_mut().map(|b| &mut b.successor) {
+            Some(Successor::Agent(next)) => {
+                next.command(&obs);
+            }
+            Some(Successor::Pilot(next)) => {
+                next.command(world, &observed, flight);
+            }
+            None => {}
+        }
         let mut events = Vec::new();
         let control = match (agent_dps, &self.pilot) {
+            (Some(_), _) if self.person => {
+                let control = match pilot_dps {
+                    Some(_) => Control::Pilot,
+                    None => Control::Agent,
+                };
+                match (self.supervision.control, control) {
+                    (Control::Agent, Control::Pilot) => {
+                        self.summary.interventions += 1;
+                        events.push(Event::Takeover);
+                    }
+                    (Control::Pilot, Control::Agent) => events.push(Event::Handback),
+                    _ => {}
+                }
+                self.supervision.control = control;
+                control
+            }
             (Some(_), Some(_)) if !self.pilot_takes_over => Control::Agent,
             (Some(agent), Some(pilot)) => {
                 let p = &pilot.profile;
@@ -331,7 +399,27 @@ impl<'a> Episode<'a> {
         if let Some(p) = self.pilot.as_mut() {
             p.reset();
         }
+        if let Some(Branch {
+            successor: Successor::Pilot(next),
+            ..
+        }) = self.branch.as_mut()
+        {
+            next.reset();
+        }
         self.reset_agent = true;
+    }
+
+    /// The successor takes the flight: a controller replaces the agent, a pilot flies alone.
+    fn hand_over(&mut self, successor: Successor<'a>) {
+        match successor {
+            Successor::Agent(next) => self.agent = Some(next),
+            Successor::Pilot(next) => {
+                self.agent = None;
+                self.pilot = Some(next);
+                self.pilot_takes_over = true;
+                self.person = false;
+            }
+        }
     }
 }
 

@@ -192,12 +192,15 @@ pub enum ControllerError {
     Assets(#[from] AssetsError),
 }
 
-/// A built controller and the SHA-256 of its weights file (none for `straight`).
+/// A built controller, what it was built from, and the SHA-256 of its weights file (none
+/// for `straight`).
 pub struct Loaded {
     /// The controller.
     pub controller: Box<dyn Controller>,
     /// SHA-256 of the weights flown.
     pub weights_sha256: Option<String>,
+    /// What it was built from (its weights file made absolute), for re-simulation.
+    pub spec: ControllerSpec,
 }
 
 impl ControllerKind {
@@ -263,40 +266,36 @@ impl ControllerKind {
     /// Builds the controller; `weights` overrides the shipped file (for `vae`, the MLP
     /// head; its encoder is `vae.safetensors` beside it, else the shipped one).
     pub fn load(self, weights: Option<&Path>) -> Result<Loaded, ControllerError> {
-        Ok(match self {
-            Self::Straight => Loaded {
-                controller: Box::new(Straight { yaw_rate_dps: 0.0 }),
-                weights_sha256: None,
-            },
+        let (controller, weights_sha256): (Box<dyn Controller>, _) = match self {
+            Self::Straight => (Box::new(Straight { yaw_rate_dps: 0.0 }), None),
             Self::Onnx => {
                 let c = OnnxController::load(weights.ok_or(ControllerError::NoModel)?)?;
-                Loaded {
-                    weights_sha256: Some(c.model().sha256.clone()),
-                    controller: Box::new(c),
-                }
+                let sha = Some(c.model().sha256.clone());
+                (Box::new(c), sha)
             }
             Self::Ridge => {
                 let file = RidgeFile::load(self.weights_path(weights)?)?;
-                Loaded {
-                    weights_sha256: file.sha256.clone(),
-                    controller: Box::new(RidgeController::new(file.model)),
-                }
+                (Box::new(RidgeController::new(file.model)), file.sha256)
             }
             Self::E2e => {
                 let c = E2eController::load(self.weights_path(weights)?)?;
-                Loaded {
-                    weights_sha256: c.model().sha256.clone(),
-                    controller: Box::new(c),
-                }
+                let sha = c.model().sha256.clone();
+                (Box::new(c), sha)
             }
             Self::Vae => {
                 let head = self.weights_path(weights)?;
                 let c = VaeController::load(&encoder_for(&head)?, &head)?;
-                Loaded {
-                    weights_sha256: c.head().sha256.clone(),
-                    controller: Box::new(c),
-                }
+                let sha = c.head().sha256.clone();
+                (Box::new(c), sha)
             }
+        };
+        Ok(Loaded {
+            controller,
+            weights_sha256,
+            spec: ControllerSpec {
+                kind: self,
+                weights: weights.map(|w| std::path::absolute(w).unwrap_or_else(|_| w.into())),
+            },
         })
     }
 
@@ -342,7 +341,7 @@ fn shipped(name: &str, file: &str) -> Result<PathBuf, ControllerError> {
 
 /// A controller as the command line names it: a kind, with the weights (or, for `onnx`, the
 /// model) it flies instead of the shipped ones.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ControllerSpec {
     /// The kind.
     pub kind: ControllerKind,

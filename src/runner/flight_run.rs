@@ -7,11 +7,14 @@ use std::time::Instant;
 
 use super::hook::{HookError, StepHook, StepView};
 use super::recording::RecordInto;
-use crate::episode::{Episode, EpisodeConfig, FlightMeta, FlightMetrics, MetricsBuilder, Summary};
+use crate::episode::{
+    Branch, BranchMeta, Episode, EpisodeConfig, FlightMeta, FlightMetrics, MetricsBuilder,
+    Successor, Summary,
+};
 use crate::errors::error_chain;
 use crate::observation::{Sensor, SensorError};
 use crate::pilot::Pilot;
-use crate::policy::{Controller, Loaded};
+use crate::policy::{Controller, ControllerSpec, Loaded};
 use crate::record::RecordError;
 use crate::world::World;
 
@@ -84,16 +87,26 @@ enum Watch {
     Labels,
 }
 
+/// The agent and what it was built from.
+struct Agent<'a> {
+    controller: Box<dyn Controller + 'a>,
+    weights_sha256: Option<String>,
+    spec: Option<ControllerSpec>,
+}
+
 /// One flight, built up and then run: a world and a configuration; an agent, a pilot, or
 /// an agent watched by a pilot; a sensor for what the agent sees; a recording; hooks.
 pub struct FlightRun<'a> {
     world: &'a World,
     map: String,
     config: EpisodeConfig,
-    agent: Option<(Box<dyn Controller + 'a>, Option<String>)>,
+    agent: Option<Agent<'a>>,
     pilot: Option<(Pilot, Watch)>,
+    person: bool,
+    branch: Option<(Branch<'a>, BranchMeta)>,
     sensor: Option<&'a mut dyn Sensor>,
     recording: Option<RecordInto<'a>>,
+    record_from: u64,
     hooks: Vec<&'a mut dyn StepHook>,
 }
 
@@ -107,21 +120,76 @@ impl<'a> FlightRun<'a> {
             config,
             agent: None,
             pilot: None,
+            person: false,
+            branch: None,
             sensor: None,
             recording: None,
+            record_from: 0,
             hooks: Vec::new(),
         }
     }
 
     /// Lets `agent` fly (watched by the pilot, if there is one).
     pub fn agent(mut self, agent: Box<dyn Controller + 'a>) -> Self {
-        self.agent = Some((agent, None));
+        self.agent = Some(Agent {
+            controller: agent,
+            weights_sha256: None,
+            spec: None,
+        });
         self
     }
 
-    /// Lets a loaded controller fly; its weights' SHA-256 goes into the recording.
+    /// Lets a loaded controller fly; what it was built from and its weights' SHA-256 go
+    /// into the recording.
     pub fn loaded(mut self, loaded: Loaded) -> Self {
-        self.agent = Some((loaded.controller, loaded.weights_sha256));
+        self.agent = Some(Agent {
+            controller: loaded.controller,
+            weights_sha256: loaded.weights_sha256,
+            spec: Some(loaded.spec),
+        });
+        self
+    }
+
+    /// Puts a person at the stick (the live app): a hook's `stick_dps` is what they steer,
+    /// and while they steer they fly (no simulated pilot).
+    pub fn person(mut self) -> Self {
+        self.person = true;
+        self.pilot = None;
+        self
+    }
+
+    /// Re-flies from step `at_step` with a loaded controller in the agent's place (the
+    /// pilot, if any, keeps watching); until then it watches the flight.
+    pub fn branch_to_controller(mut self, at_step: u64, loaded: Loaded) -> Self {
+        let meta = BranchMeta {
+            at_step,
+            controller: Some(loaded.controller.name().to_string()),
+            controller_spec: Some(loaded.spec),
+            weights_sha256: loaded.weights_sha256,
+            pilot: None,
+        };
+        let successor = Successor::Agent(loaded.controller);
+        self.branch = Some((Branch { at_step, successor }, meta));
+        self
+    }
+
+    /// Re-flies from step `at_step` with `pilot` flying alone; until then it watches.
+    pub fn branch_to_pilot(mut self, at_step: u64, pilot: Pilot) -> Self {
+        let meta = BranchMeta {
+            at_step,
+            controller: None,
+            controller_spec: None,
+            weights_sha256: None,
+            pilot: Some(pilot.profile.clone()),
+        };
+        let successor = Successor::Pilot(pilot);
+        self.branch = Some((Branch { at_step, successor }, meta));
+        self
+    }
+
+    /// Records only the steps from `step` on (a branch beside its original).
+    pub fn record_from(mut self, step: u64) -> Self {
+        self.record_from = step;
         self
     }
 
@@ -160,33 +228,48 @@ impl<'a> FlightRun<'a> {
 
     /// The re-simulation metadata of this flight.
     pub fn meta(&self) -> FlightMeta {
-        FlightMeta::new(
-            &self.map,
-            &self.world.spec,
-            &self.config,
-            self.agent
-                .as_ref()
-                .map(|(a, sha)| (a.name(), sha.as_deref())),
-            self.pilot.as_ref().map(|(p, _)| &p.profile),
-        )
+        let mut meta = FlightMeta::new(&self.map, &self.world.spec, &self.config);
+        if let Some(a) = &self.agent {
+            meta.controller = Some(a.controller.name().to_string());
+            meta.controller_spec = a.spec.clone();
+            meta.weights_sha256 = a.weights_sha256.clone();
+        }
+        meta.pilot = self.pilot.as_ref().map(|(p, _)| p.profile.clone());
+        meta.person = self.person;
+        meta.branch = self.branch.as_ref().map(|(_, m)| m.clone());
+        meta
     }
 
     /// Flies to the end. A camera failure or a failing hook stops the flight with an
     /// error; the recording is finished first, so what was flown stays readable.
     pub fn run(self) -> Result<Flown, RunError> {
         let meta = self.meta();
-        let views = self
-            .agent
-            .as_ref()
-            .map(|(a, _)| a.views())
-            .unwrap_or_default();
+        // A branch's recording shows what its successor shows.
+        let views = match &self.branch {
+            Some((
+                Branch {
+                    successor: Successor::Agent(a),
+                    ..
+                },
+                _,
+            )) => a.views(),
+            Some(_) => Default::default(),
+            None => self
+                .agent
+                .as_ref()
+                .map(|a| a.controller.views())
+                .unwrap_or_default(),
+        };
         let FlightRun {
             world,
             config,
             agent,
             pilot,
+            person,
+            branch,
             sensor,
             recording,
+            record_from,
             mut hooks,
             ..
         } = self;
@@ -198,14 +281,20 @@ impl<'a> FlightRun<'a> {
         if let Some(s) = sensor {
             episode = episode.with_sensor(s);
         }
-        if let Some((a, _)) = agent {
-            episode = episode.with_agent(a);
+        if let Some(a) = agent {
+            episode = episode.with_agent(a.controller);
         }
         episode = match pilot {
             Some((p, Watch::Supervises)) => episode.with_pilot(p),
             Some((p, Watch::Labels)) => episode.with_labelling_pilot(p),
             None => episode,
         };
+        if person {
+            episode = episode.with_person();
+        }
+        if let Some((b, _)) = branch {
+            episode = episode.with_branch(b);
+        }
         let mut metrics = MetricsBuilder::new(dt);
         let (mut explain_s, mut record_s) = (0.0, 0.0);
         let mut failed = None;
@@ -213,7 +302,8 @@ impl<'a> FlightRun<'a> {
         loop {
             let next = episode.summary().steps;
             let extra: f32 = hooks.iter_mut().map(|h| h.perturbation_dps(next)).sum();
-            let Some(record) = episode.step_with(extra) else {
+            let stick = hooks.iter_mut().find_map(|h| h.stick_dps(next));
+            let Some(record) = episode.step_with(extra, stick) else {
                 if let Some(source) = episode.take_sensor_error() {
                     failed = Some(RunError::Sensor { step: next, source });
                 }
@@ -221,7 +311,7 @@ impl<'a> FlightRun<'a> {
             };
             let processing_ms = episode.agent().and_then(|a| a.processing_ms());
             metrics.push(&record, processing_ms);
-            if let Some(sink) = sink.as_mut() {
+            if let Some(sink) = sink.as_mut().filter(|_| record.step >= record_from) {
                 let t = Instant::now();
                 let explanation = episode.explanation();
                 explain_s += t.elapsed().as_secs_f64();

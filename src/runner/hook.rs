@@ -29,6 +29,13 @@ pub trait StepHook {
         0.0
     }
 
+    /// What a person steers at step `step`, deg/s, on a flight with a person at the stick
+    /// (`FlightRun::person`): while some, they fly (default: hands off).
+    fn stick_dps(&mut self, step: u64) -> Option<f32> {
+        let _ = step;
+        None
+    }
+
     /// Called after each step.
     fn after_step(&mut self, step: &StepView<'_>) -> Result<(), HookError>;
 }
