@@ -116,7 +116,7 @@ pub enum ReflyError {
     },
     /// A controller could not be built.
     #[error(transparent)]
-    Controller(#[from] ControllerError),
+    Controller(Box<ControllerError>),
     /// An unknown pilot.
     #[error(transparent)]
     Pilot(#[from] UnknownPilot),
@@ -126,6 +126,12 @@ pub enum ReflyError {
     /// The output could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
+}
+
+impl From<ControllerError> for ReflyError {
+    fn from(e: ControllerError) -> Self {
+        Self::Controller(Box::new(e))
+    }
 }
 
 /// A recorded flight, ready to re-simulate.

@@ -12,7 +12,7 @@ pub enum Successor<'a> {
     /// A controller replaces the agent (the flight's pilot, if any, keeps watching it).
     Agent(Box<dyn Controller + 'a>),
     /// A pilot flies alone from there (the agent leaves the flight).
-    Pilot(Pilot),
+    Pilot(Box<Pilot>),
 }
 
 /// A branch of a flight: `successor` flies from step `at_step` on.

@@ -415,7 +415,7 @@ impl<'a> Episode<'a> {
             Successor::Agent(next) => self.agent = Some(next),
             Successor::Pilot(next) => {
                 self.agent = None;
-                self.pilot = Some(next);
+                self.pilot = Some(*next);
                 self.pilot_takes_over = true;
                 self.person = false;
             }

@@ -182,7 +182,7 @@ impl<'a> FlightRun<'a> {
             weights_sha256: None,
             pilot: Some(pilot.profile.clone()),
         };
-        let successor = Successor::Pilot(pilot);
+        let successor = Successor::Pilot(Box::new(pilot));
         self.branch = Some((Branch { at_step, successor }, meta));
         self
     }
