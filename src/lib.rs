@@ -8,6 +8,7 @@
 //! that no module imports one below it in them.
 #![warn(missing_docs)]
 
+pub mod app;
 pub mod bench;
 pub mod camera;
 pub mod cpu;

@@ -23,6 +23,7 @@ const LAYERS: &[&[&str]] = &[
     &["experiment", "bench"],
     &["inspect"],
     &["mcap", "refly"],
+    &["app"],
 ];
 
 fn layer_of(module: &str) -> Option<usize> {

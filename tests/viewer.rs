@@ -118,3 +118,65 @@ fn view_names_missing_and_corrupt_files() {
         assert!(String::from_utf8_lossy(&out.stderr).contains(needle));
     }
 }
+
+#[test]
+fn the_pilot_app_flies_renders_and_closes_with_its_recording_and_without_a_display_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let (png, rrd) = (dir.path().join("pilot.png"), dir.path().join("live.rrd"));
+    let x = Xvfb::start();
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args(["pilot", "--map", "map3", "--controller", "vae", "--overlay"])
+        .args(["--record", rrd.to_str().unwrap()])
+        .args([
+            "--screenshot-to",
+            png.to_str().unwrap(),
+            "--screenshot-after",
+            "20",
+        ])
+        .env("DISPLAY", &x.1)
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .env("XDG_DATA_HOME", dir.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "pilot failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("control loop:") && stdout.contains("window:"),
+        "{stdout}"
+    );
+    let img = image::open(&png).expect("a PNG").to_rgb8();
+    assert_eq!([img.width(), img.height()], [1280, 720]);
+    let mut colours: Vec<[u8; 3]> = img.pixels().step_by(97).map(|p| p.0).collect();
+    colours.sort();
+    colours.dedup();
+    assert!(
+        colours.len() > 200,
+        "only {} colours: no camera view?",
+        colours.len()
+    );
+    // Closed mid-flight: the recording is committed with the steps flown.
+    let rec = rivernav::inspect::Recording::read(&rrd).expect("the live recording");
+    let steps = rec.scalars(&rivernav::record::schema::flight_entity(
+        "vae",
+        rivernav::record::schema::YAW_EXECUTED,
+    ));
+    assert!(steps.len() >= 20, "{} steps recorded", steps.len());
+
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args(["pilot", "--map", "map3"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no display") && err.contains("rivernav fly"),
+        "{err}"
+    );
+}

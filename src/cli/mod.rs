@@ -10,12 +10,15 @@ mod fly;
 mod hotspots;
 mod maps;
 mod mcap;
+mod pilot;
 mod refly;
 mod snapshot;
 mod train;
 mod view;
 
 use clap::{Parser, Subcommand};
+
+pub use pilot::NoWindow;
 
 /// rivernav: fly a UAV down simulated rivers, train vision controllers, inspect flights in Rerun.
 #[derive(Debug, Parser)]
@@ -49,6 +52,9 @@ enum Command {
     /// Intervention-based DAgger: the pilot demonstrates, then watches the agent, takes
     /// over when it is about to fail, and the policy is retrained on the takeovers.
     Dagger(dagger::DaggerArgs),
+    /// Fly it yourself in a window: the agent flies until you steer (arrow keys, A/D or a
+    /// gamepad), and the flight streams into a recording.
+    Pilot(pilot::PilotArgs),
     /// Re-fly a recorded flight from a time with another controller or a pilot; the
     /// original and the branch side by side in one recording.
     Refly(refly::ReflyArgs),
@@ -98,5 +104,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::ReplayMcap(a) => mcap::replay_mcap(&a),
         Command::ExportOnnx(a) => export_onnx::run(&a),
         Command::Refly(a) => refly::run(&a),
+        Command::Pilot(a) => pilot::run(&a),
     }
 }

@@ -20,7 +20,7 @@ pub struct ViewArgs {
 }
 
 /// Parses `WIDTHxHEIGHT`.
-fn window_size(text: &str) -> anyhow::Result<[f32; 2]> {
+pub(super) fn window_size(text: &str) -> anyhow::Result<[f32; 2]> {
     let parsed = text
         .split_once('x')
         .and_then(|(w, h)| Some([w.parse::<f32>().ok()?, h.parse::<f32>().ok()?]));

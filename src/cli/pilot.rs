@@ -1,0 +1,201 @@
+//! `rivernav pilot`: fly it yourself in a window, the agent flying until you steer.
+
+use std::path::PathBuf;
+
+use anyhow::bail;
+use clap::Args;
+use rivernav::policy::ControllerSpec;
+
+use super::fly::FlightOpts;
+
+/// Flags of `pilot`.
+#[derive(Debug, Args)]
+pub struct PilotArgs {
+    #[command(flatten)]
+    flight: FlightOpts,
+    /// The agent that flies until you steer (straight, ridge, e2e, vae, onnx:MODEL.onnx);
+    /// without one you fly alone.
+    #[arg(long, value_parser = super::controller_spec)]
+    controller: Option<ControllerSpec>,
+    /// Weights to fly instead of the shipped ones.
+    #[arg(long, requires = "controller")]
+    weights: Option<PathBuf>,
+    /// Stream the flight into this recording as it is flown (.rrd).
+    #[arg(long)]
+    record: Option<PathBuf>,
+    /// Fly at once instead of waiting for Space.
+    #[arg(long)]
+    go: bool,
+    /// Pace, × real time: 0.5, 1 or 2 (keys 1/2/3 in the app).
+    #[arg(long, default_value_t = 1.0)]
+    pace: f32,
+    /// Show the agent's attention over the camera from the start (key O).
+    #[arg(long)]
+    overlay: bool,
+    /// Window size in points, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    window_size: String,
+    /// Fly, write a PNG of the window after --screenshot-after steps, and close.
+    #[arg(long)]
+    screenshot_to: Option<PathBuf>,
+    /// Steps before the screenshot.
+    #[arg(long, default_value_t = 40)]
+    screenshot_after: u64,
+}
+
+/// The app cannot open here (no display, or a build without the viewer): exit status 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NoWindow(pub String);
+
+/// Runs `pilot`.
+#[cfg(feature = "viewer")]
+pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
+    use rivernav::app::{self, AppError, FlightInfo, Stop, WindowOptions};
+    use rivernav::runner::{FlightRun, RecordInto, RunError};
+
+    if args.flight.pilot.is_some() {
+        bail!("--pilot names a simulated pilot, but in the app you are the pilot: drop --pilot");
+    }
+    if !rivernav::app::SPEEDS.contains(&args.pace) {
+        bail!("bad --pace {}: use 0.5, 1 or 2 (× real time)", args.pace);
+    }
+    let size = super::view::window_size(&args.window_size)?;
+    let scenario = args.flight.scenario()?;
+    let controller = args
+        .controller
+        .as_ref()
+        .map(|c| c.with_weights(args.weights.as_deref()));
+    let agent = load(controller.as_ref())?;
+    let id = controller
+        .as_ref()
+        .map_or_else(|| "person".to_string(), ControllerSpec::id);
+    let title = match &agent {
+        Some(_) => format!("{id} on {} — you watch and take over", scenario.map),
+        None => format!("you fly {}", scenario.map),
+    };
+    let (port, window) = app::open(WindowOptions {
+        title: format!("rivernav pilot: {title}"),
+        size,
+        screenshot_to: args.screenshot_to.clone(),
+        screenshot_after: args.screenshot_after,
+    })
+    .map_err(|e| match e {
+        AppError::NoDisplay => anyhow::Error::new(NoWindow(e.to_string())),
+        e => e.into(),
+    })?;
+    port.controls().update(|s| {
+        s.speed = args.pace;
+        s.overlay = args.overlay;
+    });
+    let world = &scenario.world;
+    let dt = scenario.config.flight.control_dt_s;
+    let mut camera = scenario.camera()?;
+    let topdown = camera.topdown(world, 1024)?;
+    let (lo, hi) = world.bounds;
+    let mut agent = agent;
+    let outcome = loop {
+        let mut hook = match port.flight(
+            FlightInfo {
+                title: title.clone(),
+                topdown: topdown.clone(),
+                bounds: ([lo.x, lo.y], [hi.x, hi.y]),
+                length_m: world.river.length_m,
+                agent: agent.as_ref().map(|a| a.controller.name().to_string()),
+                start_paused: !args.go && args.screenshot_to.is_none(),
+            },
+            dt,
+        ) {
+            Ok(h) => h,
+            Err(_) => break None,
+        };
+        let recording = args
+            .record
+            .as_ref()
+            .map(|p| RecordInto::file(p.clone(), &id, &mut camera, world))
+            .transpose()?;
+        let mut run = FlightRun::new(world, &scenario.map, scenario.config.clone())
+            .person()
+            .sensor(&mut *camera);
+        if let Some(a) = agent.take() {
+            run = run.loaded(a);
+        }
+        if let Some(r) = recording {
+            run = run.record(r);
+        }
+        let result = run.hook(&mut hook).run();
+        if let Some(p) = hook.lateness() {
+            println!("control loop: steps started late by {p}");
+        }
+        // The next attempt flies a fresh controller.
+        agent = load(controller.as_ref())?;
+        match result {
+            Ok(flown) => {
+                let s = &flown.summary;
+                let why = match (s.finished, s.failures.last()) {
+                    (true, _) => "reached the river's end".to_string(),
+                    (false, Some(f)) => format!("failed: {}", f.cause.name()),
+                    (false, None) => "time limit reached".to_string(),
+                };
+                println!(
+                    "{why}: {:.1} m flown, {} takeover(s), {:.1} s flown by you",
+                    s.distance_m, s.interventions, s.pilot_time_s
+                );
+                port.ended(&why);
+                if port.wait_for_restart() == Stop::Closed {
+                    break Some(flown.summary);
+                }
+            }
+            Err(RunError::Hook { step, source }) => match source.downcast_ref::<Stop>() {
+                Some(Stop::Restart) => continue,
+                Some(Stop::Closed) => {
+                    println!(
+                        "the window was closed at step {step}; the recording keeps the flight up to there"
+                    );
+                    break None;
+                }
+                None => return Err(RunError::Hook { step, source }.into()),
+            },
+            Err(e) => {
+                port.ended(&format!("stopped: {e}"));
+                return Err(e.into());
+            }
+        }
+    };
+    drop(camera);
+    let report = window
+        .join()
+        .map_err(|_| anyhow::anyhow!("the pilot app's thread panicked"))??;
+    if let Some(p) = report.frame_ms {
+        println!("window: {} frames, frame time {p}", report.frames);
+    }
+    if let (Some(p), Some(_)) = (&args.record, outcome) {
+        println!(
+            "recording: {} (open with: rivernav view {})",
+            p.display(),
+            p.display()
+        );
+    }
+    if let Some(p) = &args.screenshot_to {
+        println!("screenshot: {}", p.display());
+    }
+    Ok(())
+}
+
+/// Builds `spec`'s controller, when one is named.
+#[cfg(feature = "viewer")]
+fn load(spec: Option<&ControllerSpec>) -> anyhow::Result<Option<rivernav::policy::Loaded>> {
+    match spec {
+        Some(c) => Ok(Some(c.load()?)),
+        None => Ok(None),
+    }
+}
+
+/// Runs `pilot` (this build has no window).
+#[cfg(not(feature = "viewer"))]
+pub fn run(_args: &PilotArgs) -> anyhow::Result<()> {
+    Err(NoWindow(
+        "this rivernav was built without the `viewer` feature, which the pilot app needs: rebuild with default features, or fly headless with `rivernav fly`".into(),
+    )
+    .into())
+}
