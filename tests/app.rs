@@ -128,3 +128,118 @@ fn a_stick_held_for_n_steps_is_a_takeover_of_n_steps_and_closing_keeps_what_was_
     assert_eq!(summary.interventions, 1);
     assert!((summary.pilot_time_s - 1.0).abs() < 1e-4);
 }
+
+/// A person at the app, played by a thread: each flight goes one step at a time, the stick
+/// held on `held` steps; the window closes at `close_at` (iteration, step), if given.
+fn person(
+    controls: Arc<Controls>,
+    rx: mpsc::Receiver<Update>,
+    held: std::ops::Range<u64>,
+    close_at: Option<(u32, u64)>,
+) -> std::thread::JoinHandle<()> {
+    std::thread::spawn(move || {
+        let mut flight = 0u32;
+        while let Ok(update) = rx.recv_timeout(Duration::from_secs(120)) {
+            match update {
+                Update::Flight(_) => flight += 1,
+                Update::Step(s) => {
+                    let next = s.record.step + 1;
+                    if close_at == Some((flight - 1, next)) {
+                        controls.update(|c| c.closed = true);
+                        return;
+                    }
+                    controls.update(|c| {
+                        c.stick_dps = held.contains(&next).then_some(-STICK_DPS);
+                        c.step_once += 1;
+                    });
+                }
+                Update::Ended(_) => {}
+            }
+        }
+    })
+}
+
+#[test]
+fn a_person_is_a_dagger_pilot_and_closing_mid_flight_commits_nothing_of_it() {
+    use rivernav::dagger::{
+        DaggerConfig, Mode, RunOptions, TrainingBudget, chunk_path, dataset_dir, read_chunk, run,
+    };
+    use rivernav::pilot::{Control, PilotProfile};
+    use rivernav::policy::{ControllerKind, assets_dir};
+
+    let dir = tempfile::tempdir().unwrap();
+    let encoder = assets_dir().unwrap().join("vae.safetensors");
+    let mut camera = Camera::new(CameraParams {
+        width: 128,
+        height: 96,
+        ..CameraParams::default()
+    })
+    .unwrap();
+    let config = DaggerConfig {
+        controller: ControllerKind::Vae,
+        pilot: PilotProfile {
+            name: "human".into(),
+            ..PilotProfile::expert()
+        },
+        iterations: 1,
+        mode: Mode::Intervention,
+        maps: vec!["map1".into()],
+        steps_per_flight: 30,
+        seed: 3,
+        camera_size: [128, 96],
+        budget: TrainingBudget::default(),
+        encoder_sha256: None,
+        trainer: None,
+        person: true,
+    };
+    let mut fly = |close_at, resume| {
+        let controls = Controls::new(true);
+        let (tx, rx) = mpsc::channel();
+        let port = LivePort::new(controls.clone(), tx, Arc::new(|| {}));
+        let driver = person(controls, rx, 10..20, close_at);
+        let options = RunOptions {
+            out: dir.path(),
+            resume,
+            record: false,
+            encoder: &encoder,
+            person: Some(&port),
+        };
+        let result = run(&config, &options, &mut camera, &mut |_| {});
+        drop(port);
+        driver.join().unwrap();
+        result
+    };
+
+    // Closed in iteration 1, step 15: iteration 0 is kept, nothing of iteration 1.
+    let err = fly(Some((1, 15)), false).expect_err("closing stops the run");
+    let chain = rivernav::errors::error_chain(&err);
+    assert!(chain.contains("window was closed"), "{chain}");
+    let data = dataset_dir(dir.path());
+    assert!(
+        chunk_path(&data, 0, "map1").exists(),
+        "the demonstration is committed"
+    );
+    assert!(
+        !chunk_path(&data, 1, "map1").exists(),
+        "nothing of the closed flight"
+    );
+
+    // Resumed: the person flies iteration 1 again; the 10 steps they steered are its data.
+    let reports = fly(None, true).unwrap();
+    assert_eq!(reports.len(), 2);
+    assert_eq!(
+        reports[0].new_samples, 30,
+        "alone, every step a person flies is a label"
+    );
+    let chunk = read_chunk(&chunk_path(&data, 1, "map1")).unwrap();
+    let steps: Vec<u64> = chunk.samples.iter().map(|s| s.meta.step).collect();
+    assert_eq!(steps, (10..20).collect::<Vec<_>>());
+    assert!(
+        chunk
+            .samples
+            .iter()
+            .all(|s| s.meta.flown_by == Control::Pilot
+                && s.meta.label_dps == -STICK_DPS
+                && s.meta.pilot == "human")
+    );
+}

@@ -30,6 +30,7 @@ fn config(seed: u64, maps: &[&str], steps: usize, iterations: u32) -> DaggerConf
         budget: TrainingBudget::default(),
         encoder_sha256: None,
         trainer: None,
+        person: false,
     }
 }
 
@@ -57,6 +58,7 @@ fn dagger_adds_takeover_data_and_lowers_the_intervention_rate_over_seeds() {
             resume: false,
             record: false,
             encoder: &encoder,
+            person: None,
         };
         let reports = run(&cfg, &options, &mut camera, &mut |_| {}).unwrap();
         assert_eq!(reports.len(), 4);

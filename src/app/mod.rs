@@ -13,6 +13,7 @@ mod hook;
 mod input;
 #[cfg(feature = "viewer")]
 mod minimap;
+mod person;
 mod stats;
 #[cfg(feature = "viewer")]
 mod window;

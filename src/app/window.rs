@@ -284,7 +284,8 @@ impl PilotWindow {
         if next != before {
             self.controls.update(|s| *s = next);
         }
-        if close {
+        // Closed by the person, or by the flights' side once it is done.
+        if next.closed {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
     }

@@ -53,12 +53,14 @@ pub fn bench_dagger(
             budget: TrainingBudget::default(),
             encoder_sha256: None,
             trainer: None,
+            person: false,
         };
         let options = RunOptions {
             out: &dir,
             resume: false,
             record: false,
             encoder,
+            person: None,
         };
         let reports = crate::dagger::run(&config, &options, camera, &mut |_| {});
         let _ = std::fs::remove_dir_all(&dir);

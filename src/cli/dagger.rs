@@ -39,7 +39,9 @@ pub struct DaggerArgs {
     /// Seconds your trainer may run per iteration before it is killed.
     #[arg(long, default_value_t = 3600, value_name = "S")]
     train_timeout: u64,
-    /// The pilot: a Table 2 number 1–15, `pilotN`, `expert` or `beginner`.
+    /// The pilot: a Table 2 number 1–15, `pilotN`, `expert` or `beginner`; or `human`: you
+    /// fly every flight yourself in the pilot app (as `rivernav pilot`), and your
+    /// takeovers are the data.
     #[arg(long)]
     pilot: String,
     /// DAgger iterations after the pilot's demonstrations (iteration 0).
@@ -83,7 +85,15 @@ pub struct DaggerArgs {
 
 /// Runs `dagger`.
 pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
-    let pilot = PilotProfile::named(&a.pilot)?;
+    let person = a.pilot == "human";
+    let pilot = match person {
+        // A person's data are labelled "human"; the profile's skills are not used.
+        true => PilotProfile {
+            name: "human".into(),
+            ..PilotProfile::expert()
+        },
+        false => PilotProfile::named(&a.pilot)?,
+    };
     if a.steps == 0 {
         bail!("--steps must be at least 1");
     }
@@ -134,13 +144,19 @@ pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
         budget: TrainingBudget::default(),
         encoder_sha256,
         trainer,
+        person,
     };
     let mut camera = Camera::new(params)?;
+    let window = match person {
+        true => Some(open_app(&config)?),
+        false => None,
+    };
     let options = RunOptions {
         out: &a.out,
         resume: a.resume,
         record: a.record,
         encoder: &encoder,
+        person: window.as_ref().map(|w| w.port()),
     };
     let style = |t: &str| ProgressStyle::with_template(t).map(|s| s.progress_chars("=> "));
     let flight_style =
@@ -186,7 +202,16 @@ pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
         }
         Progress::Iteration(_) => bar.finish_and_clear(),
     })
-    .with_context(|| format!("DAgger run in {}", a.out.display()))?;
+    .with_context(|| {
+        format!(
+            "DAgger run in {} (what it committed stays; go on with the same command and --resume)",
+            a.out.display()
+        )
+    });
+    if let Some(w) = window {
+        w.close()?;
+    }
+    let reports = reports?;
     bar.finish_and_clear();
     if a.json {
         println!("{}", serde_json::to_string_pretty(&reports)?);
@@ -245,4 +270,66 @@ fn print_table(config: &DaggerConfig, reports: &[IterationReport]) {
             r.timings.total_s()
         );
     }
+}
+
+/// The pilot app, open for a person's DAgger run.
+#[cfg(feature = "viewer")]
+struct App {
+    port: rivernav::app::LivePort,
+    thread: std::thread::JoinHandle<Result<rivernav::app::WindowReport, rivernav::app::AppError>>,
+}
+
+#[cfg(feature = "viewer")]
+impl App {
+    fn port(&self) -> &dyn rivernav::dagger::Person {
+        &self.port
+    }
+
+    /// Closes the window once the run is over.
+    fn close(self) -> anyhow::Result<()> {
+        self.port.controls().update(|s| s.closed = true);
+        self.thread
+            .join()
+            .map_err(|_| anyhow::anyhow!("the pilot app's thread panicked"))??;
+        Ok(())
+    }
+}
+
+#[cfg(feature = "viewer")]
+fn open_app(config: &DaggerConfig) -> anyhow::Result<App> {
+    use rivernav::app::{AppError, WindowOptions, open};
+    let (port, thread) = open(WindowOptions {
+        title: format!("rivernav DAgger: you train {}", config.controller.name()),
+        size: [1280.0, 720.0],
+        screenshot_to: None,
+        screenshot_after: 0,
+    })
+    .map_err(|e| match e {
+        AppError::NoDisplay => anyhow::Error::new(super::NoWindow(e.to_string())),
+        e => e.into(),
+    })?;
+    Ok(App { port, thread })
+}
+
+/// No pilot app in this build: none can exist.
+#[cfg(not(feature = "viewer"))]
+enum App {}
+
+#[cfg(not(feature = "viewer"))]
+impl App {
+    fn port(&self) -> &dyn rivernav::dagger::Person {
+        match *self {}
+    }
+
+    fn close(self) -> anyhow::Result<()> {
+        match self {}
+    }
+}
+
+#[cfg(not(feature = "viewer"))]
+fn open_app(_config: &DaggerConfig) -> anyhow::Result<App> {
+    Err(super::NoWindow(
+        "this rivernav was built without the `viewer` feature, which `--pilot human` needs: rebuild with default features, or train with a simulated pilot".into(),
+    )
+    .into())
 }

@@ -2,12 +2,14 @@
 //! cloning (`demos`) and frames for the β-VAE (`views`), steps kept as samples
 //! (`samples`), the append-only data set (`dataset`), what each controller kind retrains
 //! (`learner`; a user's own command for ONNX controllers: `trainer`), `rivernav train`
-//! (`cloning`), and the intervention-based DAgger loop (`run`).
+//! (`cloning`), and the intervention-based DAgger loop (`run`), with a simulated pilot or
+//! a person flying live (`person`).
 
 mod cloning;
 mod dataset;
 mod demos;
 mod learner;
+mod person;
 mod run;
 mod samples;
 mod timing;
@@ -21,6 +23,7 @@ pub use dataset::{
 };
 pub use demos::{DemoParams, collect_demos};
 pub use learner::{LearnError, Learner, TrainReport, TrainingBudget};
+pub use person::Person;
 pub use run::{
     DaggerConfig, DaggerError, IterationReport, Mode, Progress, RunOptions, dataset_dir, run,
     weights_dir,

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use super::dataset::{self, ChunkHeader, DataSample, DatasetError, chunk_path};
 use super::learner::{LearnError, Learner, TrainReport, TrainingBudget};
+use super::person::Person;
 use super::samples::{Keep, SampleKeeper};
 use super::timing::{TimedCamera, Timings};
 use super::trainer::TrainerCommand;
@@ -66,6 +67,10 @@ pub struct DaggerConfig {
     /// The user's trainer (onnx only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trainer: Option<TrainerCommand>,
+    /// A person flies live (`RunOptions::person`) instead of the simulated `pilot`, whose
+    /// name then only labels the data.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub person: bool,
 }
 
 /// What a run needs besides its settings.
@@ -78,6 +83,8 @@ pub struct RunOptions<'a> {
     pub record: bool,
     /// The VAE's frozen encoder (vae only).
     pub encoder: &'a Path,
+    /// The person flying live, when `DaggerConfig::person` says one does.
+    pub person: Option<&'a dyn Person>,
 }
 
 /// What the loop reports as it goes.
@@ -165,6 +172,9 @@ pub enum DaggerError {
     /// A map could not be resolved.
     #[error(transparent)]
     Map(#[from] crate::world::SpecError),
+    /// The live flight could not start (the pilot app was closed, say).
+    #[error("the pilot app: {0}")]
+    Person(HookError),
 }
 
 /// The data set folder of a run.
@@ -188,6 +198,17 @@ pub fn run(
         if config.maps.is_empty() {
             return Err(DaggerError::Config(
                 "no maps to fly: name at least one".into(),
+            ));
+        }
+        if config.person != options.person.is_some() {
+            return Err(DaggerError::Config(match config.person {
+                true => "a person flies this run, but no pilot app is open for them".into(),
+                false => "a pilot app is open, but this run's pilot is simulated".into(),
+            }));
+        }
+        if config.person && config.mode == Mode::Classic {
+            return Err(DaggerError::Config(
+                "a person cannot label every frame the agent sees: fly classic DAgger with a simulated pilot, or intervention mode live".into(),
             ));
         }
         if config.steps_per_flight == 0 {
@@ -430,16 +451,54 @@ fn fly_unit(
         camera,
         seconds: 0.0,
     };
-    let mut run = FlightRun::new(world, map, episode_config).sensor(&mut sensor);
-    run = match (agent, config.mode) {
-        (None, _) => run.pilot(pilot),
-        (Some(a), Mode::Intervention) => run.loaded(a).pilot(pilot),
-        (Some(a), Mode::Classic) => run.loaded(a).labelling_pilot(pilot),
+    let mut live = match options.person {
+        Some(person) => {
+            let what = match has_agent {
+                true => format!("{} flies, you take over", config.controller.name()),
+                false => "you demonstrate".to_string(),
+            };
+            let title = format!(
+                "DAgger iteration {k} of {}, {map}: {what}",
+                config.iterations
+            );
+            Some(
+                person
+                    .flight(
+                        &title,
+                        world,
+                        sensor.camera,
+                        has_agent.then(|| config.controller.name()),
+                    )
+                    .map_err(DaggerError::Person)?,
+            )
+        }
+        None => None,
     };
+    let mut run = FlightRun::new(world, map, episode_config).sensor(&mut sensor);
+    run = match (agent, config.mode, options.person.is_some()) {
+        (None, _, true) => run.person(),
+        (Some(a), _, true) => run.loaded(a).person(),
+        (None, _, false) => run.pilot(pilot),
+        (Some(a), Mode::Intervention, false) => run.loaded(a).pilot(pilot),
+        (Some(a), Mode::Classic, false) => run.loaded(a).labelling_pilot(pilot),
+    };
+    if let Some(hook) = live.as_mut() {
+        run = run.hook(hook.as_mut());
+    }
     if let Some(r) = recording {
         run = run.record(r);
     }
-    let flown = run.hook(&mut keeper).hook(&mut steps).run()?;
+    let flown = run.hook(&mut keeper).hook(&mut steps).run();
+    if let Some(person) = options.person {
+        person.ended(&match &flown {
+            Ok(f) => format!(
+                "flight done: {} takeover(s), {:.1} s flown by you",
+                f.summary.interventions, f.summary.pilot_time_s
+            ),
+            Err(e) => format!("stopped: {e}; nothing from this flight was kept"),
+        });
+    }
+    let flown = flown?;
     let timings = Timings {
         render_s: sensor.seconds,
         features_s: keeper.features_s,

@@ -215,6 +215,8 @@ impl<'a> Episode<'a> {
             .as_mut()
             .map(|a| flight.clamp_command(a.command(&obs)));
         let pilot_dps = match self.person {
+            // Alone, a person hands off holds the heading: that is their command too.
+            true if agent_dps.is_none() => Some(flight.clamp_command(stick_dps.unwrap_or(0.0))),
             true => stick_dps.map(|c| flight.clamp_command(c)),
             false => self
                 .pilot

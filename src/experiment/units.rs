@@ -155,6 +155,7 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         budget: TrainingBudget::default(),
         encoder_sha256: None,
         trainer: None,
+        person: false,
     };
     let dagger_dir = cx.dir.join("dagger");
     let on_step = &mut *cx.on_step;
@@ -165,6 +166,7 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
             resume: true,
             record: cx.record,
             encoder: cx.encoder,
+            person: None,
         },
         cx.camera,
         &mut |p| {
