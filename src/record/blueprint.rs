@@ -1,6 +1,6 @@
 //! Prepared layouts, so every recording opens arranged.
 
-use rerun::blueprint::components::{PanelState, PlayState};
+use rerun::blueprint::components::{Corner2D, PanelState, PlayState};
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
     Spatial2DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
@@ -47,6 +47,39 @@ fn camera_row(id: &str, views: Views) -> Horizontal {
         ));
     }
     Horizontal::new(row)
+}
+
+/// The settings of a time-series view that the blueprint builders cannot set
+/// (`layout::send` logs them).
+pub(super) struct PlotSettings {
+    /// Its value axis, when fixed.
+    pub y_range: Option<[f64; 2]>,
+    /// Where its legend goes (none: hidden, the title names the series).
+    pub legend: Option<Corner2D>,
+}
+
+/// The title of the comparison's plot of every flight's commands.
+const ALL_COMMANDS: &str = "All commands (deg/s)";
+
+/// The settings of the time-series view called `title`: yaw-rate plots keep the ±45 deg/s
+/// limit in view on one scale for every flight; only the comparison's plot of every
+/// flight's commands needs a legend (its series are named by flight), and it goes to the top
+/// left, above the ±45 deg/s band its range leaves free.
+pub(super) fn plot_settings(title: &str) -> PlotSettings {
+    match title {
+        ALL_COMMANDS => PlotSettings {
+            y_range: Some([-48.0, 90.0]),
+            legend: Some(Corner2D::LeftTop),
+        },
+        t if t.contains("(deg/s)") => PlotSettings {
+            y_range: Some([-48.0, 48.0]),
+            legend: None,
+        },
+        _ => PlotSettings {
+            y_range: None,
+            legend: None,
+        },
+    }
 }
 
 fn yaw_view(name: String, ids: &[String]) -> TimeSeriesView {
@@ -101,7 +134,8 @@ pub fn flight_blueprint(id: &str, views: Views) -> Blueprint {
     let right = Vertical::new([
         ContainerLike::from(camera_row(id, views)),
         ContainerLike::from(yaw_view(
-            "Yaw rate (deg/s): agent, pilot, executed; pilot in control".into(),
+            "Yaw rate (deg/s): agent blue, pilot orange, executed white; red while the pilot flies"
+                .into(),
             &ids,
         )),
         ContainerLike::from(signals),
@@ -123,7 +157,7 @@ pub fn flight_blueprint(id: &str, views: Views) -> Blueprint {
 pub fn compare_blueprint(flights: &[(String, Views)]) -> Blueprint {
     let ids: Vec<String> = flights.iter().map(|(id, _)| id.clone()).collect();
     let ids = ids.as_slice();
-    let all_commands = TimeSeriesView::new("All commands (deg/s)")
+    let all_commands = TimeSeriesView::new(ALL_COMMANDS)
         .with_origin("/")
         .with_contents(ids.iter().flat_map(|id| {
             [
@@ -148,7 +182,7 @@ pub fn compare_blueprint(flights: &[(String, Views)]) -> Blueprint {
         ContainerLike::from(Vertical::new([
             ContainerLike::from(camera_view(id, *views)),
             ContainerLike::from(yaw_view(
-                format!("{id}: yaw rate (deg/s)"),
+                format!("{id}: yaw rate (deg/s), agent blue, pilot orange, executed white"),
                 std::slice::from_ref(id),
             )),
         ]))

@@ -7,6 +7,7 @@ mod compare;
 mod flight;
 mod flight_file;
 mod images;
+mod layout;
 mod map;
 mod replay;
 pub mod schema;
@@ -97,9 +98,9 @@ impl RrdFile {
         blueprint: rerun::blueprint::Blueprint,
     ) -> Result<Self, RecordError> {
         let path = file.path().to_path_buf();
-        let stream = rerun::RecordingStreamBuilder::new(schema::APP_ID)
-            .with_blueprint(blueprint)
-            .save(file.partial_path())?;
+        let stream =
+            rerun::RecordingStreamBuilder::new(schema::APP_ID).save(file.partial_path())?;
+        layout::send(&stream, &blueprint)?;
         // Write the layout first, so that a viewer opening the file (or a cut copy of it)
         // lays it out from the first frame.
         stream.flush_blocking().map_err(|e| RecordError::Flush {
