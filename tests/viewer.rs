@@ -127,12 +127,7 @@ fn the_pilot_app_flies_renders_and_closes_with_its_recording_and_without_a_displ
     let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
         .args(["pilot", "--map", "map3", "--controller", "vae", "--overlay"])
         .args(["--record", rrd.to_str().unwrap()])
-        .args([
-            "--screenshot-to",
-            png.to_str().unwrap(),
-            "--screenshot-after",
-            "20",
-        ])
+        .args(["--screenshot-to", png.to_str().unwrap(), "--steps", "20"])
         .env("DISPLAY", &x.1)
         .env("XDG_RUNTIME_DIR", "/tmp")
         .env("XDG_DATA_HOME", dir.path())

@@ -100,13 +100,15 @@ mod tests {
                 ..Default::default()
             };
             let mut out = None;
-            let _ = ctx.run_ui(raw, |ui| {
+            let mut output = ctx.run_ui(raw, |ui| {
                 ui.input(|i| {
                     let left = i.key_down(Key::ArrowLeft) || i.key_down(Key::A);
                     let right = i.key_down(Key::ArrowRight) || i.key_down(Key::D);
                     out = keys_command(left, right, &mut held, 0.1);
                 });
             });
+            // No renderer here to take the font atlas.
+            output.textures_delta.clear();
             out
         };
         assert_eq!(read(vec![]), None, "hands off");

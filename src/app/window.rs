@@ -33,10 +33,10 @@ pub struct WindowOptions {
     pub title: String,
     /// Its size, points.
     pub size: [f32; 2],
-    /// Write a PNG of the window after `screenshot_after` steps, then close it.
+    /// Close the window after this many steps (a scripted run, a benchmark).
+    pub close_after: Option<u64>,
+    /// Write a PNG of the window when it closes after `close_after` steps.
     pub screenshot_to: Option<PathBuf>,
-    /// Steps before the screenshot.
-    pub screenshot_after: u64,
 }
 
 /// What the window measured while it was open.
@@ -168,7 +168,8 @@ struct PilotWindow {
     steps_seen: u64,
     last_frame: Option<Instant>,
     frame_ms: Vec<f32>,
-    screenshot: Option<(PathBuf, u64)>,
+    close_after: Option<u64>,
+    screenshot: Option<PathBuf>,
     requested: bool,
     report: Arc<Mutex<WindowReport>>,
     shot_error: Arc<Mutex<Option<String>>>,
@@ -190,10 +191,8 @@ impl PilotWindow {
             steps_seen: 0,
             last_frame: None,
             frame_ms: Vec::new(),
-            screenshot: options
-                .screenshot_to
-                .clone()
-                .map(|p| (p, options.screenshot_after)),
+            close_after: options.close_after,
+            screenshot: options.screenshot_to.clone(),
             requested: false,
             report,
             shot_error,
@@ -415,11 +414,17 @@ impl PilotWindow {
         }
     }
 
-    fn screenshot(&mut self, ctx: &egui::Context) {
-        let Some((path, after)) = self.screenshot.clone() else {
+    /// After `close_after` steps: the picture, if one is wanted, then closing.
+    fn close_when_done(&mut self, ctx: &egui::Context) {
+        if self.close_after.is_none_or(|n| self.steps_seen < n) {
+            return;
+        }
+        let Some(path) = self.screenshot.clone() else {
+            self.controls.update(|s| s.closed = true);
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         };
-        if !self.requested && self.steps_seen >= after {
+        if !self.requested {
             ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
             self.requested = true;
         }
@@ -465,7 +470,7 @@ impl eframe::App for PilotWindow {
             .exact_size(360.0)
             .show(ui, |ui| self.hud(ui));
         egui::CentralPanel::default().show(ui, |ui| self.camera(ui));
-        self.screenshot(&ctx);
+        self.close_when_done(&ctx);
         if let Ok(mut r) = self.report.lock() {
             r.frames += 1;
             r.frame_ms = Percentiles::of(&self.frame_ms);

@@ -28,6 +28,43 @@ pub enum BenchCommand {
     /// Grad-CAM and reconstruction, alternately `--repeats` times; median wall times,
     /// overhead and the `.rrd` size.
     Record(RecordArgs),
+    /// How a recording is laid out on disk and how fast it reads back: size, chunks
+    /// (against the entity-per-chunk lower bound), rows, and the median time to decode it.
+    Read(ReadArgs),
+    /// The live pilot app (needs a display; under Xvfb on the software driver here): a
+    /// controller flies for `--steps` steps at 10 Hz while the window draws; how late the
+    /// steps start against the schedule, and the window's frame times, as percentiles.
+    Pilot(PilotBenchArgs),
+}
+
+/// Flags of `bench pilot`.
+#[derive(Debug, Args)]
+pub struct PilotBenchArgs {
+    /// The map.
+    #[arg(long, default_value = "map3")]
+    map: String,
+    /// The controller flying (its camera renders every step).
+    #[arg(long, default_value = "vae", value_parser = super::controller_spec)]
+    controller: ControllerSpec,
+    /// Steps flown (10 per second).
+    #[arg(long, default_value_t = 300)]
+    steps: u64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Flags of `bench read`.
+#[derive(Debug, Args)]
+pub struct ReadArgs {
+    /// The recording (.rrd).
+    file: std::path::PathBuf,
+    /// Times it is read; the figure is their median.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Flags of `bench record`.
@@ -118,7 +155,93 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Controllers(a) => controllers(a),
         BenchCommand::Dagger(a) => dagger(a),
         BenchCommand::Record(a) => record(a),
+        BenchCommand::Read(a) => read(a),
+        BenchCommand::Pilot(a) => pilot(a),
     }
+}
+
+/// `bench pilot`.
+#[cfg(feature = "viewer")]
+fn pilot(a: &PilotBenchArgs) -> anyhow::Result<()> {
+    let args = super::pilot::PilotArgs::scripted(&a.map, a.controller.clone(), a.steps);
+    let r = super::pilot::session(&args)?;
+    let cpu = rivernav::cpu::Cpu::here();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "map": a.map, "controller": a.controller.id(), "steps": a.steps,
+                "step_lateness_ms": r.lateness, "frame_ms": r.window.frame_ms,
+                "frames": r.window.frames, "cpu": cpu,
+            })
+        );
+    } else {
+        println!(
+            "pilot app, {} on {}, {} steps ({cpu})",
+            a.controller.id(),
+            a.map,
+            a.steps
+        );
+        if let Some(p) = r.lateness {
+            println!("  control loop: steps started late by {p}");
+        }
+        if let Some(p) = r.window.frame_ms {
+            println!(
+                "  window: frame time {p}, {:.0} frames/s at the median",
+                1e3 / p.p50.max(1e-3)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `bench pilot` (this build has no window).
+#[cfg(not(feature = "viewer"))]
+fn pilot(_a: &PilotBenchArgs) -> anyhow::Result<()> {
+    Err(super::NoWindow(
+        "this rivernav was built without the `viewer` feature, which the pilot app needs".into(),
+    )
+    .into())
+}
+
+/// `bench read`.
+fn read(a: &ReadArgs) -> anyhow::Result<()> {
+    if a.repeats == 0 {
+        anyhow::bail!("--repeats must be at least 1");
+    }
+    let mut times = Vec::new();
+    let mut rec = None;
+    for _ in 0..a.repeats {
+        let t = std::time::Instant::now();
+        rec = Some(rivernav::inspect::Recording::read(&a.file)?);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let rec = rec.expect("read at least once");
+    times.sort_by(f64::total_cmp);
+    let read_s = times[times.len() / 2];
+    let entities = rec.rows_per_entity();
+    let rows: usize = entities.values().sum();
+    let bytes = std::fs::metadata(&a.file)?.len();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "file": a.file, "bytes": bytes, "chunks": rec.chunks.len(),
+                "entities": entities.len(), "rows": rows, "read_s": read_s,
+            })
+        );
+    } else {
+        println!(
+            "{}: {:.1} MB, {} chunks for {} entities ({:.1}× the one-chunk-per-entity bound), {rows} rows; read in {read_s:.3} s (median of {})",
+            a.file.display(),
+            bytes as f64 / 1e6,
+            rec.chunks.len(),
+            entities.len(),
+            rec.chunks.len() as f64 / entities.len().max(1) as f64,
+            a.repeats
+        );
+    }
+    Ok(())
 }
 
 /// `bench record`.

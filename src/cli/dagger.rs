@@ -301,8 +301,8 @@ fn open_app(config: &DaggerConfig) -> anyhow::Result<App> {
     let (port, thread) = open(WindowOptions {
         title: format!("rivernav DAgger: you train {}", config.controller.name()),
         size: [1280.0, 720.0],
+        close_after: None,
         screenshot_to: None,
-        screenshot_after: 0,
     })
     .map_err(|e| match e {
         AppError::NoDisplay => anyhow::Error::new(super::NoWindow(e.to_string())),

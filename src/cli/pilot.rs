@@ -35,12 +35,13 @@ pub struct PilotArgs {
     /// Window size in points, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720")]
     window_size: String,
-    /// Fly, write a PNG of the window after --screenshot-after steps, and close.
+    /// Close the window after this many steps (with --screenshot-to: take the picture then;
+    /// default 40 for a picture).
+    #[arg(long, value_name = "N")]
+    steps: Option<u64>,
+    /// Fly, write a PNG of the window after --steps steps, and close.
     #[arg(long)]
     screenshot_to: Option<PathBuf>,
-    /// Steps before the screenshot.
-    #[arg(long, default_value_t = 40)]
-    screenshot_after: u64,
 }
 
 /// The app cannot open here (no display, or a build without the viewer): exit status 2.
@@ -48,9 +49,53 @@ pub struct PilotArgs {
 #[error("{0}")]
 pub struct NoWindow(pub String);
 
+impl PilotArgs {
+    /// A scripted session (the benchmark): `controller` flies `map` at once for `steps`
+    /// steps, nobody steering.
+    pub fn scripted(map: &str, controller: ControllerSpec, steps: u64) -> Self {
+        Self {
+            flight: FlightOpts::on(map),
+            controller: Some(controller),
+            weights: None,
+            record: None,
+            go: true,
+            pace: 1.0,
+            overlay: false,
+            window_size: "1280x720".into(),
+            steps: Some(steps),
+            screenshot_to: None,
+        }
+    }
+}
+
+/// What a session in the app measured.
+#[cfg(feature = "viewer")]
+pub struct LiveReport {
+    /// How late the last flight's steps started against the 10 Hz schedule.
+    pub lateness: Option<rivernav::app::Percentiles>,
+    /// What the window measured.
+    pub window: rivernav::app::WindowReport,
+}
+
 /// Runs `pilot`.
 #[cfg(feature = "viewer")]
 pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
+    let report = session(args)?;
+    if let Some(p) = report.lateness {
+        println!("control loop: steps started late by {p}");
+    }
+    if let Some(p) = report.window.frame_ms {
+        println!("window: {} frames, frame time {p}", report.window.frames);
+    }
+    if let Some(p) = &args.screenshot_to {
+        println!("screenshot: {}", p.display());
+    }
+    Ok(())
+}
+
+/// Flies in the app until the window closes.
+#[cfg(feature = "viewer")]
+pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
     use rivernav::app::{self, AppError, FlightInfo, Stop, WindowOptions};
     use rivernav::runner::{FlightRun, RecordInto, RunError};
 
@@ -77,8 +122,8 @@ pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
     let (port, window) = app::open(WindowOptions {
         title: format!("rivernav pilot: {title}"),
         size,
+        close_after: args.steps.or(args.screenshot_to.as_ref().map(|_| 40)),
         screenshot_to: args.screenshot_to.clone(),
-        screenshot_after: args.screenshot_after,
     })
     .map_err(|e| match e {
         AppError::NoDisplay => anyhow::Error::new(NoWindow(e.to_string())),
@@ -94,6 +139,7 @@ pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
     let topdown = camera.topdown(world, 1024)?;
     let (lo, hi) = world.bounds;
     let mut agent = agent;
+    let mut lateness = None;
     let outcome = loop {
         let mut hook = match port.flight(
             FlightInfo {
@@ -102,7 +148,7 @@ pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
                 bounds: ([lo.x, lo.y], [hi.x, hi.y]),
                 length_m: world.river.length_m,
                 agent: agent.as_ref().map(|a| a.controller.name().to_string()),
-                start_paused: !args.go && args.screenshot_to.is_none(),
+                start_paused: !args.go && args.screenshot_to.is_none() && args.steps.is_none(),
             },
             dt,
         ) {
@@ -124,9 +170,7 @@ pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
             run = run.record(r);
         }
         let result = run.hook(&mut hook).run();
-        if let Some(p) = hook.lateness() {
-            println!("control loop: steps started late by {p}");
-        }
+        lateness = hook.lateness();
         // The next attempt flies a fresh controller.
         agent = load(controller.as_ref())?;
         match result {
@@ -163,12 +207,9 @@ pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
         }
     };
     drop(camera);
-    let report = window
+    let window = window
         .join()
         .map_err(|_| anyhow::anyhow!("the pilot app's thread panicked"))??;
-    if let Some(p) = report.frame_ms {
-        println!("window: {} frames, frame time {p}", report.frames);
-    }
     if let (Some(p), Some(_)) = (&args.record, outcome) {
         println!(
             "recording: {} (open with: rivernav view {})",
@@ -176,10 +217,7 @@ pub fn run(args: &PilotArgs) -> anyhow::Result<()> {
             p.display()
         );
     }
-    if let Some(p) = &args.screenshot_to {
-        println!("screenshot: {}", p.display());
-    }
-    Ok(())
+    Ok(LiveReport { lateness, window })
 }
 
 /// Builds `spec`'s controller, when one is named.

@@ -319,22 +319,28 @@ impl HotspotReport {
         for map in self.maps() {
             self.write_map(rec, &map)?;
         }
-        let counts = |m: &BTreeMap<String, usize>| TAGS.map(|t| *m.get(t).unwrap_or(&0) as f64);
-        rec.log_static("causes/all", &BarChart::new(counts(&self.by_tag).to_vec()))?;
+        // One single-bar series per cause, named after it (a bar chart's own bars are
+        // only numbered).
+        let chart = |root: String, m: &BTreeMap<String, usize>| -> Result<(), HotspotError> {
+            for (k, (tag, colour)) in TAGS.iter().zip(TAG_COLOURS).enumerate() {
+                rec.log_static(
+                    format!("{root}/{tag}"),
+                    &BarChart::new(vec![*m.get(*tag).unwrap_or(&0) as f64])
+                        .with_abscissa(vec![k as f64])
+                        .with_color(colour),
+                )?;
+            }
+            Ok(())
+        };
+        chart("causes/all".into(), &self.by_tag)?;
         if self.by_flown_by.len() > 1 {
             for (who, m) in &self.by_flown_by {
-                rec.log_static(
-                    format!("causes/by_controller/{}", map_entity(who)),
-                    &BarChart::new(counts(m).to_vec()),
-                )?;
+                chart(format!("causes/by_controller/{}", map_entity(who)), m)?;
             }
         }
         if self.by_map.len() > 1 {
             for (map, m) in &self.by_map {
-                rec.log_static(
-                    format!("causes/by_map/{}", map_entity(map)),
-                    &BarChart::new(counts(m).to_vec()),
-                )?;
+                chart(format!("causes/by_map/{}", map_entity(map)), m)?;
             }
         }
         rec.log_static(
@@ -350,7 +356,19 @@ impl HotspotReport {
     /// The map, the heat map, the failure markers and the hot-spot circles of one map.
     fn write_map(&self, rec: &RecordingStream, map: &str) -> Result<(), HotspotError> {
         let root = format!("maps/{}", map_entity(map));
-        // The map itself, from the first recording flown on it.
+        let world = World::generate(&self.specs[map]);
+        let here: Vec<&FoundFailure> = self.failures.iter().filter(|f| f.map == map).collect();
+        let (lo, hi) = world.bounds;
+        let cell = 1.0_f32;
+        let (w, h) = (
+            ((hi.x - lo.x) / cell).ceil() as u32,
+            ((hi.y - lo.y) / cell).ceil() as u32,
+        );
+        let heat = heat_image(&here, lo, hi, w, h, cell);
+        // The map itself, from the first recording flown on it; its top-down view gets the
+        // heat map painted in (the viewer draws an image's transparent pixels black over
+        // another image, so the two cannot be layered).
+        let mut painted = false;
         if let Some(f) = self
             .failures
             .iter()
@@ -360,38 +378,50 @@ impl HotspotReport {
             for chunk in Recording::read(&f.file)?.chunks {
                 let path = chunk.entity_path().to_string();
                 let path = path.trim_start_matches('/');
-                if let Some(rest) = path.strip_prefix(schema::MAP) {
-                    rec.send_chunk(
-                        chunk.clone_with_new_entity_path(
-                            format!("{root}/map{rest}").as_str().into(),
-                        ),
-                    );
+                let Some(rest) = path.strip_prefix(schema::MAP) else {
+                    continue;
+                };
+                let target = format!("{root}/map{rest}");
+                let blob = (path == schema::MAP_TOPDOWN)
+                    .then(|| {
+                        chunk
+                            .iter_component::<rerun::components::Blob>(
+                                EncodedImage::descriptor_blob().component,
+                            )
+                            .flat_map(|b| b.to_vec())
+                            .next()
+                    })
+                    .flatten();
+                match blob.and_then(|b| paint_heat(&b.0, &heat, [w, h])) {
+                    Some(jpeg) => {
+                        rec.log_static(
+                            target,
+                            &EncodedImage::from_file_contents(jpeg).with_draw_order(-10.0),
+                        )?;
+                        painted = true;
+                    }
+                    None => {
+                        rec.send_chunk(chunk.clone_with_new_entity_path(target.as_str().into()))
+                    }
                 }
             }
         }
-        let world = World::generate(&self.specs[map]);
-        let here: Vec<&FoundFailure> = self.failures.iter().filter(|f| f.map == map).collect();
-        let (lo, hi) = world.bounds;
-        let cell = 1.0_f32;
-        let (w, h) = (
-            ((hi.x - lo.x) / cell).ceil() as u32,
-            ((hi.y - lo.y) / cell).ceil() as u32,
-        );
-        rec.log_static(
-            format!("{root}/heat"),
-            &Transform3D::from_translation_scale(
-                {
-                    let c = map_xy(lo.x, hi.y);
-                    [c[0], c[1], 0.0]
-                },
-                [cell, cell, 1.0],
-            ),
-        )?;
-        rec.log_static(
-            format!("{root}/heat"),
-            &Image::from_rgba32(heat_image(&here, lo, hi, w, h, cell), [w, h])
-                .with_draw_order(-5.0),
-        )?;
+        if !painted {
+            rec.log_static(
+                format!("{root}/heat"),
+                &Transform3D::from_translation_scale(
+                    {
+                        let c = map_xy(lo.x, hi.y);
+                        [c[0], c[1], 0.0]
+                    },
+                    [cell, cell, 1.0],
+                ),
+            )?;
+            rec.log_static(
+                format!("{root}/heat"),
+                &Image::from_rgba32(heat, [w, h]).with_draw_order(-5.0),
+            )?;
+        }
         rec.log_static(
             format!("{root}/failures"),
             &Points2D::new(
@@ -529,8 +559,6 @@ impl HotspotReport {
                 self.unreadable.len()
             ));
         }
-        s.push_str(".\n\nBar charts list the causes in this order: ");
-        s.push_str(&TAGS.join(", "));
         s.push_str(".\n\n| cause | all |");
         let whos: Vec<&String> = self.by_flown_by.keys().collect();
         for w in &whos {
@@ -575,7 +603,20 @@ fn top_tags(tags: &BTreeMap<String, usize>) -> String {
 }
 
 /// A colour per cause for the failure markers.
-fn cause_colour(cause: FailureCause) -> [u8; 3] {
+/// The colours of `TAGS` in the charts: the causes' own, then grey and dark blue for the
+/// circumstances.
+const TAG_COLOURS: [[u8; 3]; 8] = [
+    cause_colour(FailureCause::Branch),
+    cause_colour(FailureCause::Trunk),
+    cause_colour(FailureCause::Canopy),
+    cause_colour(FailureCause::Bush),
+    cause_colour(FailureCause::Bank),
+    cause_colour(FailureCause::LeftRiver),
+    [160, 160, 160],
+    [60, 60, 140],
+];
+
+const fn cause_colour(cause: FailureCause) -> [u8; 3] {
     match cause {
         FailureCause::Branch => [255, 60, 200],
         FailureCause::Trunk => [150, 90, 40],
@@ -584,6 +625,29 @@ fn cause_colour(cause: FailureCause) -> [u8; 3] {
         FailureCause::Bank => [240, 200, 40],
         FailureCause::LeftRiver => [80, 160, 255],
     }
+}
+
+/// The top-down JPEG `jpeg` with the heat map `heat` (RGBA, `size` cells covering the same
+/// area) blended in, as JPEG; none if the JPEG cannot be read.
+fn paint_heat(jpeg: &[u8], heat: &[u8], size: [u32; 2]) -> Option<Vec<u8>> {
+    let mut img = image::load_from_memory(jpeg).ok()?.to_rgb8();
+    let (iw, ih) = img.dimensions();
+    let [w, h] = size;
+    for (x, y, px) in img.enumerate_pixels_mut() {
+        let c = (u64::from(x) * u64::from(w) / u64::from(iw)).min(u64::from(w) - 1);
+        let r = (u64::from(y) * u64::from(h) / u64::from(ih)).min(u64::from(h) - 1);
+        let i = ((r * u64::from(w) + c) * 4) as usize;
+        let a = f32::from(heat[i + 3]) / 255.0;
+        for k in 0..3 {
+            px.0[k] = (f32::from(px.0[k]) * (1.0 - a) + f32::from(heat[i + k]) * a) as u8;
+        }
+    }
+    crate::record::jpeg(&crate::observation::Frame {
+        width: iw,
+        height: ih,
+        rgb: img.into_raw(),
+    })
+    .ok()
 }
 
 /// A Gaussian density of the failures (σ = 3 m) over the map, yellow to red, transparent

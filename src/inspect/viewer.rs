@@ -223,6 +223,23 @@ impl eframe::App for Shell {
         self.inner.logic(ctx, frame);
     }
 
+    /// For a screenshot, the pointer is kept out of the window (under Xvfb it sits over the
+    /// views and opens their hover tooltips).
+    fn raw_input_hook(&mut self, ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        self.inner.raw_input_hook(ctx, raw_input);
+        if self.target.is_some() {
+            raw_input.events.retain(|e| {
+                !matches!(
+                    e,
+                    egui::Event::PointerMoved(_)
+                        | egui::Event::MouseMoved(_)
+                        | egui::Event::PointerButton { .. }
+                )
+            });
+            raw_input.events.push(egui::Event::PointerGone);
+        }
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         self.inner.ui(ui, frame);
         if let Ok(mut r) = self.report.lock()

@@ -223,9 +223,10 @@ pub fn hotspots_blueprint(
             Spatial2DView::new(format!("{m}: failure heat map, hot-spots (white)"))
                 .with_origin(format!("/maps/{m}")),
         )
-    }));
+    }))
+    .with_name("Maps");
     let mut charts = vec![ContainerLike::from(
-        BarChartView::new("Failures per cause (order in the summary)").with_origin("/causes/all"),
+        BarChartView::new("Failures per cause").with_origin("/causes/all"),
     )];
     for (group, names) in [("by_controller", by_controller), ("by_map", by_map)] {
         if names.len() > 1 {
@@ -253,20 +254,24 @@ pub fn hotspots_blueprint(
                         .with_origin(format!("/{root}/info")),
                 ),
             ])
-            .with_row_shares([0.8, 0.2]),
+            .with_row_shares([0.8, 0.2])
+            .with_name(format!("hot-spot #{}", k + 1)),
         )
-    }));
+    }))
+    .with_name("Hot-spots: lead-up frames");
     let summary =
         TextDocumentView::new("Summary").with_origin(format!("/{}", schema::HOTSPOTS_SUMMARY));
     let right = Vertical::new([
-        ContainerLike::from(Tabs::new(charts)),
+        ContainerLike::from(Tabs::new(charts).with_name("Failures per cause")),
         ContainerLike::from(frames),
         ContainerLike::from(summary),
     ])
-    .with_row_shares([0.3, 0.4, 0.3]);
+    .with_row_shares([0.3, 0.4, 0.3])
+    .with_name("Causes, hot-spots, summary");
     Blueprint::new(
         Horizontal::new([ContainerLike::from(map_tabs), ContainerLike::from(right)])
-            .with_column_shares([0.55, 0.45]),
+            .with_column_shares([0.55, 0.45])
+            .with_name("Crash hot-spots"),
     )
     .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
     .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))

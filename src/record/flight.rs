@@ -1,6 +1,6 @@
 //! One flight into a recording: trajectory, UAV, yaw rates, signals, events and metadata
 //! under `flights/<id>/`. Rows are buffered and written in bulk (`send_columns`) every
-//! second of sim time, so a killed run keeps all but its last second.
+//! 10 s of sim time, so a killed run keeps all but its last 10 s.
 
 use rerun::{
     LineStrips2D, Points2D, RecordingStream, Scalars, SeriesLines, TextDocument, TextLog,
@@ -21,8 +21,9 @@ use crate::policy::Explanation;
 /// Length of the frustum lines drawn on the map, m.
 const FRUSTUM_M: f32 = 8.0;
 
-/// Rows buffered before a bulk write (10 steps = 1 s of sim time at 10 Hz).
-const FLUSH_ROWS: usize = 10;
+/// Rows buffered before a bulk write (100 steps = 10 s of sim time at 10 Hz): large
+/// chunks keep files small and quick to open; a killed run loses at most its last 10 s.
+const FLUSH_ROWS: usize = 100;
 
 /// A time series being buffered.
 #[derive(Default)]

@@ -19,8 +19,8 @@ use crate::policy::Explanation;
 pub const FRAME_JPEG_QUALITY: u8 = 60;
 /// Opacity of the attention overlay.
 pub const ATTENTION_OPACITY: f32 = 0.55;
-/// Steps queued for the worker at most (1 s of sim time at 10 Hz): a killed flight loses
-/// at most its last second of images, as it does of everything else.
+/// Steps queued for the worker at most (1 s of sim time at 10 Hz), so that the encoder
+/// never falls far behind the flight.
 const QUEUE_STEPS: usize = 10;
 
 struct Job {

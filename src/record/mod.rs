@@ -69,6 +69,18 @@ pub enum RecordError {
     },
 }
 
+/// How a file's rows are gathered into chunks: up to 5 s or 8 MiB at a time, so a flight's
+/// frames land in a few large chunks (rerun's default, 200 ms or 2 MiB, cut a flight into
+/// thousands, which the viewer then reads slowly). The flight recorder's bulk columns come
+/// in 10 s blocks (`flight::FLUSH_ROWS`) to match.
+fn batching() -> rerun::log::ChunkBatcherConfig {
+    rerun::log::ChunkBatcherConfig {
+        flush_tick: std::time::Duration::from_secs(5),
+        flush_num_bytes: 8 * 1024 * 1024,
+        ..rerun::log::ChunkBatcherConfig::DEFAULT
+    }
+}
+
 /// An `.rrd` file being written: a rerun stream into `NAME.partial`, renamed on `finish`.
 pub struct RrdFile {
     /// The stream to log into.
@@ -98,8 +110,9 @@ impl RrdFile {
         blueprint: rerun::blueprint::Blueprint,
     ) -> Result<Self, RecordError> {
         let path = file.path().to_path_buf();
-        let stream =
-            rerun::RecordingStreamBuilder::new(schema::APP_ID).save(file.partial_path())?;
+        let stream = rerun::RecordingStreamBuilder::new(schema::APP_ID)
+            .batcher_config(batching())
+            .save(file.partial_path())?;
         layout::send(&stream, &blueprint)?;
         // Write the layout first, so that a viewer opening the file (or a cut copy of it)
         // lays it out from the first frame.
