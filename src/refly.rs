@@ -205,6 +205,12 @@ impl Origin {
         })
     }
 
+    /// The recorded UAV position at each step, world x and y, m.
+    pub fn path(&self) -> Vec<[f32; 2]> {
+        // The map's y runs south: `record::map_xy` mirrors world y.
+        self.recorded.iter().map(|(_, [x, y])| [*x, -*y]).collect()
+    }
+
     /// The step that starts at `at_s` (rounded to the control period), inside the flight.
     pub fn step_at(&self, at_s: f32) -> Result<u64, ReflyError> {
         let dt = self.meta.config.flight.control_dt_s;

@@ -1,4 +1,4 @@
-//! How rivernav shares the CPU between the software rasterizer and rayon.
+//! How rivernav shares the CPU between the software rasterizer, rayon and its own threads.
 
 /// Runs `f` with rayon limited to one thread (a pool of its own, so the caller's global
 /// pool is untouched). Loops that render and run networks in turn need it: on the
@@ -11,4 +11,19 @@ pub fn on_one_rayon_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
         // No thread could be started: run here, only slower on the software rasterizer.
         Err(_) => f(),
     }
+}
+
+/// Lowers the calling thread's scheduling priority to `nice` (threads it starts later
+/// inherit it), so that it takes the CPU that the renderer and the control loop leave idle
+/// instead of slowing them. Best effort: nothing happens where the call is unavailable or
+/// refused.
+pub fn lower_this_threads_priority(nice: i32) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority only reads its integer arguments; on Linux, PRIO_PROCESS with
+    // who = 0 names the calling thread.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, nice);
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = nice;
 }

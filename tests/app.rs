@@ -45,6 +45,7 @@ fn a_stick_held_for_n_steps_is_a_takeover_of_n_steps_and_closing_keeps_what_was_
         length_m: world.river.length_m,
         agent: Some("straight".into()),
         start_paused: true,
+        recorded: None,
     };
     let mut hook = port.flight(info, config.flight.control_dt_s).unwrap();
     let person = std::thread::spawn(move || {

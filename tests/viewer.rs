@@ -175,3 +175,65 @@ fn the_pilot_app_flies_renders_and_closes_with_its_recording_and_without_a_displ
         "{err}"
     );
 }
+
+#[test]
+fn the_pilot_app_re_flies_a_recording_from_a_moment_with_you_at_the_stick() {
+    let dir = tempfile::tempdir().unwrap();
+    let (f, b) = (dir.path().join("f.rrd"), dir.path().join("b.rrd"));
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "fly",
+            "--map",
+            "map1",
+            "--controller",
+            "straight",
+            "--pilot",
+            "expert",
+        ])
+        .args(["--record", f.to_str().unwrap()])
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let x = Xvfb::start();
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "pilot",
+            "--from",
+            f.to_str().unwrap(),
+            "--at",
+            "2",
+            "--steps",
+            "10",
+        ])
+        .args(["--record", b.to_str().unwrap()])
+        .env("DISPLAY", &x.1)
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .env("XDG_DATA_HOME", dir.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = rivernav::inspect::Recording::read(&b).unwrap();
+    let id = "straight-from-you";
+    let steps = rec.scalars(&rivernav::record::schema::flight_entity(
+        id,
+        rivernav::record::schema::YAW_EXECUTED,
+    ));
+    assert_eq!(
+        steps.first().map(|(s, _)| s.step),
+        Some(20),
+        "live from 2 s"
+    );
+    assert!(steps.len() >= 10, "{} live steps recorded", steps.len());
+    let meta = rec.flight_meta(id).unwrap();
+    assert!(meta.branch.is_some_and(|b| b.at_step == 20 && b.person));
+}

@@ -24,6 +24,8 @@ pub struct State {
     pub restart: bool,
     /// The window was closed.
     pub closed: bool,
+    /// Re-fly the loaded recording from this time, s (its button).
+    pub refly_at_s: Option<f32>,
 }
 
 /// `State` behind a lock, with a signal for the flight waiting on it.
@@ -45,6 +47,7 @@ impl Controls {
                 overlay: false,
                 restart: false,
                 closed: false,
+                refly_at_s: None,
             }),
             changed: Condvar::new(),
         })

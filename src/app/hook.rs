@@ -13,6 +13,9 @@ use crate::nets::Heatmap;
 use crate::observation::Frame;
 use crate::runner::{HookError, StepHook, StepView};
 
+/// How long before a step is due the flight stops sleeping and waits on the CPU.
+const SPIN: Duration = Duration::from_millis(2);
+
 /// What the window shows of a flight before its first step.
 #[derive(Debug, Clone)]
 pub struct FlightInfo {
@@ -28,6 +31,9 @@ pub struct FlightInfo {
     pub agent: Option<String>,
     /// Wait for the person to start it (Space).
     pub start_paused: bool,
+    /// A recorded flight to re-fly from (its path, world x and y per step, and the
+    /// control period): the window offers a time and a button.
+    pub recorded: Option<(Vec<[f32; 2]>, f32)>,
 }
 
 /// One step, as the window shows it.
@@ -109,7 +115,24 @@ impl LivePort {
             period_s: control_dt_s,
             deadline: None,
             lateness_ms: Vec::new(),
+            live_from: 0,
         })
+    }
+
+    /// Shows `info` (which holds a recorded flight) and waits until the person picks a
+    /// time to re-fly it from (its button), s.
+    pub fn pick_time(&self, info: FlightInfo) -> Result<f32, Stop> {
+        self.controls.update(|s| s.refly_at_s = None);
+        self.send(Update::Flight(Box::new(info)))?;
+        loop {
+            let s = self.controls.wait(Duration::from_millis(100));
+            if s.closed {
+                return Err(Stop::Closed);
+            }
+            if let Some(t) = s.refly_at_s {
+                return Ok(t);
+            }
+        }
     }
 
     /// Tells the window that the flight ended and why.
@@ -139,9 +162,18 @@ pub struct LiveHook {
     /// When the next step is due (none: at once, after a pause).
     deadline: Option<Instant>,
     lateness_ms: Vec<f32>,
+    /// The first step flown live: the steps before it are re-simulated at full speed.
+    live_from: u64,
 }
 
 impl LiveHook {
+    /// Flies live from step `step` on; the steps before it run at once, unshown (a
+    /// re-flight's re-simulation).
+    pub fn from_step(mut self, step: u64) -> Self {
+        self.live_from = step;
+        self
+    }
+
     /// How late the steps started against the 10 Hz schedule (pauses excluded).
     pub fn lateness(&self) -> Option<Percentiles> {
         Percentiles::of(&self.lateness_ms)
@@ -180,17 +212,32 @@ impl LiveHook {
                 self.deadline = Some((due + period).max(now));
                 return Ok(());
             }
-            self.port.controls.wait(due - now);
+            match (due - now).checked_sub(SPIN) {
+                // Sleep until shortly before the step is due (a change of the controls
+                // wakes it early)...
+                Some(sleep) if !sleep.is_zero() => {
+                    self.port.controls.wait(sleep);
+                }
+                // ...then stay on the CPU for the rest: a thread woken at the due time
+                // waits for a core behind the window's rasterizer threads.
+                _ => std::hint::spin_loop(),
+            }
         }
     }
 }
 
 impl StepHook for LiveHook {
-    fn stick_dps(&mut self, _step: u64) -> Option<f32> {
-        self.port.controls.get().stick_dps
+    fn stick_dps(&mut self, step: u64) -> Option<f32> {
+        match step < self.live_from {
+            true => None,
+            false => self.port.controls.get().stick_dps,
+        }
     }
 
     fn after_step(&mut self, step: &StepView<'_>) -> Result<(), HookError> {
+        if step.record.step < self.live_from {
+            return Ok(());
+        }
         let attention = match self.port.controls.get().overlay {
             true => step
                 .agent

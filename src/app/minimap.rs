@@ -22,6 +22,8 @@ pub struct Track<'a> {
     pub failures: &'a [[f32; 2]],
     /// The UAV's heading now, degrees.
     pub heading_deg: f32,
+    /// A recorded flight's path (grey), and the point on it to re-fly from.
+    pub recorded: Option<(&'a [[f32; 2]], usize)>,
 }
 
 /// Draws `track` into a box `width` points wide, keeping the map's aspect.
@@ -44,6 +46,14 @@ pub fn draw(ui: &mut egui::Ui, width: f32, track: &Track<'_>) {
             rect.top() + (y1 - p[1]) / h_m * rect.height(),
         )
     };
+    if let Some((path, pick)) = track.recorded {
+        for pair in path.windows(2) {
+            painter.line_segment([at(pair[0]), at(pair[1])], Stroke::new(2.0, Color32::GRAY));
+        }
+        if let Some(&p) = path.get(pick) {
+            painter.circle_stroke(at(p), 6.0, Stroke::new(2.0, Color32::YELLOW));
+        }
+    }
     for pair in track.path.windows(2) {
         let colour = match pair[1].1 {
             Control::Agent => AGENT,

@@ -27,6 +27,7 @@ impl Person for LivePort {
             length_m: world.river.length_m,
             agent: agent.map(str::to_string),
             start_paused: true,
+            recorded: None,
         };
         Ok(Box::new(
             self.flight(info, FlightParams::default().control_dt_s)?,

@@ -26,6 +26,9 @@ use crate::nets::Heatmap;
 use crate::observation::Frame;
 use crate::pilot::Control;
 
+/// The window thread's nice value.
+const UI_NICE: i32 = 5;
+
 /// How the window opens.
 #[derive(Debug, Clone)]
 pub struct WindowOptions {
@@ -93,6 +96,9 @@ pub fn open(
     let thread = std::thread::Builder::new()
         .name("pilot-app".into())
         .spawn(move || {
+            // The window (and the rasterizer threads its renderer starts, which inherit
+            // this) yields to the flight: the control loop's 10 Hz comes first.
+            crate::threads::lower_this_threads_priority(UI_NICE);
             let report = Arc::new(Mutex::new(WindowReport::default()));
             let shot_error = Arc::new(Mutex::new(None::<String>));
             let (report_in, error_in, closed) =
@@ -165,6 +171,8 @@ struct PilotWindow {
     rx: Receiver<Update>,
     shown: Shown,
     stick: Stick,
+    /// The step of a loaded recording to re-fly from.
+    pick: usize,
     steps_seen: u64,
     last_frame: Option<Instant>,
     frame_ms: Vec<f32>,
@@ -188,6 +196,7 @@ impl PilotWindow {
             rx,
             shown: Shown::default(),
             stick: Stick::new(),
+            pick: 0,
             steps_seen: 0,
             last_frame: None,
             frame_ms: Vec::new(),
@@ -297,6 +306,36 @@ impl PilotWindow {
             return;
         };
         ui.heading(&info.title);
+        if let Some((path, dt)) = &info.recorded {
+            ui.label("Pick a moment of the recorded flight (grey), then re-fly from it: the flight is re-simulated to there, and you fly on.");
+            let last = path.len().saturating_sub(1);
+            let mut pick = self.pick.min(last);
+            ui.add(
+                egui::Slider::new(&mut pick, 0..=last)
+                    .custom_formatter(|v, _| format!("{:.1} s", v as f32 * dt)),
+            );
+            self.pick = pick;
+            if ui.button("Re-fly from here").clicked() {
+                let t = pick as f32 * dt;
+                self.controls.update(|s| s.refly_at_s = Some(t));
+            }
+            if let Some(topdown) = &shown.topdown {
+                let width = ui.available_width();
+                minimap::draw(
+                    ui,
+                    width,
+                    &Track {
+                        texture: topdown,
+                        bounds: info.bounds,
+                        path: &[],
+                        failures: &[],
+                        heading_deg: 0.0,
+                        recorded: Some((path, pick)),
+                    },
+                );
+            }
+            return;
+        }
         let (status, colour) = match (&shown.ended, &shown.last, state.paused) {
             (Some(why), ..) => (
                 format!("{why} — R: fly again, Esc: quit"),
@@ -374,6 +413,7 @@ impl PilotWindow {
                     path: &shown.path,
                     failures: &shown.failures,
                     heading_deg: r.map_or(0.0, |r| r.heading_deg),
+                    recorded: None,
                 },
             );
         }
@@ -416,7 +456,7 @@ impl PilotWindow {
 
     /// After `close_after` steps: the picture, if one is wanted, then closing.
     fn close_when_done(&mut self, ctx: &egui::Context) {
-        if self.close_after.is_none_or(|n| self.steps_seen < n) {
+        if self.shown.info.is_none() || self.close_after.is_none_or(|n| self.steps_seen < n) {
             return;
         }
         let Some(path) = self.screenshot.clone() else {

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+#[cfg(feature = "viewer")]
 use anyhow::bail;
 use clap::Args;
 use rivernav::policy::ControllerSpec;
@@ -42,6 +43,17 @@ pub struct PilotArgs {
     /// Fly, write a PNG of the window after --steps steps, and close.
     #[arg(long)]
     screenshot_to: Option<PathBuf>,
+    /// Re-fly a recorded flight: pick a moment of it in the app ("Re-fly from here"); it is
+    /// re-simulated to there with its own controller and pilot, and you take the pilot's
+    /// place (the map and flight flags are the recording's).
+    #[arg(long, value_name = "F.rrd", conflicts_with_all = ["controller", "weights"])]
+    from: Option<PathBuf>,
+    /// The flight of --from to re-fly (default: its only flight).
+    #[arg(long, requires = "from")]
+    flight_id: Option<String>,
+    /// Re-fly --from from this time, s, instead of picking it in the app.
+    #[arg(long, requires = "from")]
+    at: Option<f32>,
 }
 
 /// The app cannot open here (no display, or a build without the viewer): exit status 2.
@@ -49,6 +61,7 @@ pub struct PilotArgs {
 #[error("{0}")]
 pub struct NoWindow(pub String);
 
+#[cfg(feature = "viewer")]
 impl PilotArgs {
     /// A scripted session (the benchmark): `controller` flies `map` at once for `steps`
     /// steps, nobody steering.
@@ -64,6 +77,9 @@ impl PilotArgs {
             window_size: "1280x720".into(),
             steps: Some(steps),
             screenshot_to: None,
+            from: None,
+            flight_id: None,
+            at: None,
         }
     }
 }
@@ -106,18 +122,36 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
         bail!("bad --pace {}: use 0.5, 1 or 2 (× real time)", args.pace);
     }
     let size = super::view::window_size(&args.window_size)?;
-    let scenario = args.flight.scenario()?;
+    let origin = args
+        .from
+        .as_deref()
+        .map(|f| rivernav::refly::Origin::read(f, args.flight_id.as_deref()))
+        .transpose()?;
+    let scenario = match &origin {
+        Some(o) => o.scenario(),
+        None => args.flight.scenario()?,
+    };
     let controller = args
         .controller
         .as_ref()
         .map(|c| c.with_weights(args.weights.as_deref()));
-    let agent = load(controller.as_ref())?;
-    let id = controller
-        .as_ref()
-        .map_or_else(|| "person".to_string(), ControllerSpec::id);
-    let title = match &agent {
-        Some(_) => format!("{id} on {} — you watch and take over", scenario.map),
-        None => format!("you fly {}", scenario.map),
+    // A fresh agent for each attempt: the recording's own, or the one named.
+    let load_agent = || -> anyhow::Result<Option<rivernav::policy::Loaded>> {
+        match &origin {
+            Some(o) => Ok(o.controller()?),
+            None => load(controller.as_ref()),
+        }
+    };
+    let agent = load_agent()?;
+    let id = match (&origin, &controller) {
+        (Some(o), _) => format!("{}-from-you", o.id),
+        (None, Some(c)) => c.id(),
+        (None, None) => "person".to_string(),
+    };
+    let title = match (&origin, &agent) {
+        (Some(o), _) => format!("re-fly {} on {}", o.id, scenario.map),
+        (None, Some(_)) => format!("{id} on {} — you watch and take over", scenario.map),
+        (None, None) => format!("you fly {}", scenario.map),
     };
     let (port, window) = app::open(WindowOptions {
         title: format!("rivernav pilot: {title}"),
@@ -138,21 +172,30 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
     let mut camera = scenario.camera()?;
     let topdown = camera.topdown(world, 1024)?;
     let (lo, hi) = world.bounds;
+    let agent_name = agent.as_ref().map(|a| a.controller.name().to_string());
     let mut agent = agent;
     let mut lateness = None;
+    let info = |recorded| FlightInfo {
+        title: title.clone(),
+        topdown: topdown.clone(),
+        bounds: ([lo.x, lo.y], [hi.x, hi.y]),
+        length_m: world.river.length_m,
+        agent: agent_name.clone(),
+        start_paused: !args.go && args.screenshot_to.is_none() && args.steps.is_none(),
+        recorded,
+    };
     let outcome = loop {
-        let mut hook = match port.flight(
-            FlightInfo {
-                title: title.clone(),
-                topdown: topdown.clone(),
-                bounds: ([lo.x, lo.y], [hi.x, hi.y]),
-                length_m: world.river.length_m,
-                agent: agent.as_ref().map(|a| a.controller.name().to_string()),
-                start_paused: !args.go && args.screenshot_to.is_none() && args.steps.is_none(),
+        // Re-flying: the person picks the moment first.
+        let live_from = match (&origin, args.at) {
+            (Some(o), Some(t)) => o.step_at(t)?,
+            (Some(o), None) => match port.pick_time(info(Some((o.path(), dt)))) {
+                Ok(t) => o.step_at(t)?,
+                Err(_) => break None,
             },
-            dt,
-        ) {
-            Ok(h) => h,
+            (None, _) => 0,
+        };
+        let mut hook = match port.flight(info(None), dt) {
+            Ok(h) => h.from_step(live_from),
             Err(_) => break None,
         };
         let recording = args
@@ -160,19 +203,27 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
             .as_ref()
             .map(|p| RecordInto::file(p.clone(), &id, &mut camera, world))
             .transpose()?;
-        let mut run = FlightRun::new(world, &scenario.map, scenario.config.clone())
-            .person()
-            .sensor(&mut *camera);
+        let mut run =
+            FlightRun::new(world, &scenario.map, scenario.config.clone()).sensor(&mut *camera);
         if let Some(a) = agent.take() {
             run = run.loaded(a);
         }
+        run = match &origin {
+            // The recording's pilot watches until the moment picked; then you do.
+            Some(o) => match o.pilot() {
+                Some(p) => run.pilot(p),
+                None => run,
+            }
+            .branch_to_person(live_from)
+            .record_from(live_from),
+            None => run.person(),
+        };
         if let Some(r) = recording {
             run = run.record(r);
         }
         let result = run.hook(&mut hook).run();
         lateness = hook.lateness();
-        // The next attempt flies a fresh controller.
-        agent = load(controller.as_ref())?;
+        agent = load_agent()?;
         match result {
             Ok(flown) => {
                 let s = &flown.summary;

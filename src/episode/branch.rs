@@ -13,6 +13,9 @@ pub enum Successor<'a> {
     Agent(Box<dyn Controller + 'a>),
     /// A pilot flies alone from there (the agent leaves the flight).
     Pilot(Box<Pilot>),
+    /// A person at the stick takes the watching pilot's place (the live app); the agent
+    /// flies on until they steer.
+    Person,
 }
 
 /// A branch of a flight: `successor` flies from step `at_step` on.

@@ -125,6 +125,9 @@ pub struct BranchMeta {
     pub weights_sha256: Option<String>,
     /// The pilot, when a pilot took over alone.
     pub pilot: Option<crate::pilot::PilotProfile>,
+    /// A person took over at the stick (the live app).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub person: bool,
 }
 
 impl FlightMeta {

@@ -231,7 +231,7 @@ impl<'a> Episode<'a> {
             Some(Successor::Pilot(next)) => {
                 next.command(world, &observed, flight);
             }
-            None => {}
+            Some(Successor::Person) | None => {}
         }
         let mut events = Vec::new();
         let control = match (agent_dps, &self.pilot) {
@@ -420,6 +420,10 @@ impl<'a> Episode<'a> {
                 self.pilot = Some(*next);
                 self.pilot_takes_over = true;
                 self.person = false;
+            }
+            Successor::Person => {
+                self.pilot = None;
+                self.person = true;
             }
         }
     }

@@ -43,7 +43,8 @@ impl ImageWriter {
         let rec = rec.clone();
         let id = id.to_string();
         let worker = std::thread::spawn(move || -> Result<(), RecordError> {
-            lower_this_threads_priority();
+            // The encoder takes the CPU the renderer and the control loop leave idle.
+            crate::threads::lower_this_threads_priority(WORKER_NICE);
             let mut scaled_for: Option<(u32, u32, u32, u32)> = None;
             for job in rx {
                 rec.set_duration_secs(schema::TIMELINE_SIM, job.t_s as f64);
@@ -131,18 +132,6 @@ impl ImageWriter {
 /// normal thread's CPU share on a busy one, enough to keep up (a recorded flight beside two
 /// busy loops: 11.8 s at nice 0, 13.3 s here, 21 s at nice 10, 62 s at nice 19).
 const WORKER_NICE: i32 = 5;
-
-/// Lowers the calling thread's scheduling priority to `WORKER_NICE`, so that the encoder
-/// takes the CPU the renderer and the control loop leave idle instead of slowing them.
-/// Best effort: nothing happens where the call is unavailable or refused.
-fn lower_this_threads_priority() {
-    #[cfg(target_os = "linux")]
-    // SAFETY: setpriority only reads its integer arguments; on Linux, PRIO_PROCESS with
-    // who = 0 names the calling thread.
-    unsafe {
-        libc::setpriority(libc::PRIO_PROCESS, 0, WORKER_NICE);
-    }
-}
 
 /// JPEG bytes of a frame.
 pub fn jpeg(frame: &Frame) -> Result<Vec<u8>, RecordError> {

@@ -167,6 +167,7 @@ impl<'a> FlightRun<'a> {
             controller_spec: Some(loaded.spec),
             weights_sha256: loaded.weights_sha256,
             pilot: None,
+            person: false,
         };
         let successor = Successor::Agent(loaded.controller);
         self.branch = Some((Branch { at_step, successor }, meta));
@@ -181,9 +182,31 @@ impl<'a> FlightRun<'a> {
             controller_spec: None,
             weights_sha256: None,
             pilot: Some(pilot.profile.clone()),
+            person: false,
         };
         let successor = Successor::Pilot(Box::new(pilot));
         self.branch = Some((Branch { at_step, successor }, meta));
+        self
+    }
+
+    /// Re-flies from step `at_step` with a person at the stick in the watching pilot's
+    /// place (the live app); the agent flies on until they steer.
+    pub fn branch_to_person(mut self, at_step: u64) -> Self {
+        let meta = BranchMeta {
+            at_step,
+            controller: None,
+            controller_spec: None,
+            weights_sha256: None,
+            pilot: None,
+            person: true,
+        };
+        self.branch = Some((
+            Branch {
+                at_step,
+                successor: Successor::Person,
+            },
+            meta,
+        ));
         self
     }
 
@@ -253,8 +276,14 @@ impl<'a> FlightRun<'a> {
                 },
                 _,
             )) => a.views(),
-            Some(_) => Default::default(),
-            None => self
+            Some((
+                Branch {
+                    successor: Successor::Pilot(_),
+                    ..
+                },
+                _,
+            )) => Default::default(),
+            _ => self
                 .agent
                 .as_ref()
                 .map(|a| a.controller.views())
