@@ -237,3 +237,73 @@ fn the_pilot_app_re_flies_a_recording_from_a_moment_with_you_at_the_stick() {
     let meta = rec.flight_meta(id).unwrap();
     assert!(meta.branch.is_some_and(|b| b.at_step == 20 && b.person));
 }
+
+#[test]
+fn a_key_held_in_the_pilot_app_window_is_one_takeover_flown_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("keys.rrd");
+    let x = Xvfb::start();
+    let mut app = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "pilot",
+            "--map",
+            "map1",
+            "--controller",
+            "straight",
+            "--go",
+            "--respawn",
+        ])
+        .args(["--steps", "60", "--record", rrd.to_str().unwrap()])
+        .env("DISPLAY", &x.1)
+        .env("XDG_RUNTIME_DIR", "/tmp")
+        .env("XDG_DATA_HOME", dir.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let xdotool = |args: &[&str]| {
+        Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &x.1)
+            .output()
+            .expect("xdotool must be installed (Debian package xdotool; .ci/run installs it)")
+    };
+    // The window, once it is mapped (xdotool waits for it).
+    let found = xdotool(&["search", "--sync", "--name", "rivernav pilot"]);
+    let window = String::from_utf8_lossy(&found.stdout)
+        .lines()
+        .next()
+        .map(str::to_string)
+        .expect("the pilot app's window");
+    // Real key events (XTEST) to the focused window; without a window manager, focus it.
+    xdotool(&["windowfocus", "--sync", &window]);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    xdotool(&["keydown", "Left"]);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    xdotool(&["keyup", "Left"]);
+    assert!(app.wait().unwrap().success());
+
+    let rec = rivernav::inspect::Recording::read(&rrd).unwrap();
+    let entity = |leaf| rivernav::record::schema::flight_entity("straight", leaf);
+    use rivernav::record::schema::{EVENTS, PILOT_IN_CONTROL, YAW_PILOT};
+    let takeovers = rec
+        .text_log(&entity(EVENTS))
+        .into_iter()
+        .filter(|(_, _, t)| t.contains("takeover"))
+        .count();
+    assert_eq!(takeovers, 1, "one key press, one takeover");
+    let held = rec
+        .scalars(&entity(PILOT_IN_CONTROL))
+        .iter()
+        .filter(|(_, v)| *v > 0.0)
+        .count();
+    // 1.5 s held at 10 Hz, give or take the window's and the X server's latency.
+    assert!((8..=25).contains(&held), "{held} steps flown by the person");
+    let commands = rec.scalars(&entity(YAW_PILOT));
+    assert_eq!(commands.len(), held);
+    assert!(
+        commands.iter().all(|(_, v)| *v > 0.0),
+        "Left turns left: {commands:?}"
+    );
+}
