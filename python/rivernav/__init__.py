@@ -1,0 +1,126 @@
+"""rivernav in Python: gymnasium environments over rivernav's engine, camera and pilots.
+
+`RiverEnv` flies one UAV down a simulated river on camera alone: the action is the yaw
+rate in deg/s (±45), the observation the 320×240 RGB camera frame (or the 64×64 network
+input), the reward the metres of progress along the river. `info["expert_dps"]` is what the
+expert pilot would fly from the observation: the label for behavioural cloning and DAgger.
+`Pilot` gives any Table 2 pilot's command and takeover rule, for intervention-based DAgger.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ._rivernav import VERSION, Pilot, Sim
+
+__all__ = ["RiverEnv", "VectorRiverEnv", "Pilot", "VERSION", "MAX_YAW_RATE_DPS"]
+__version__ = VERSION
+
+#: The yaw-rate limit, deg/s (the paper's ±45).
+MAX_YAW_RATE_DPS = 45.0
+_OBSERVATIONS = {"camera": (240, 320, 3), "network": (64, 64, 3)}
+
+
+class RiverEnv(gym.Env):
+    """One UAV over one map (catalogue name such as ``"map3"`` or a spec such as
+    ``"hard:autumn:dark:seed=91"``), at ``height`` m (1–20) in ``light`` (``"dark"``,
+    ``"normal"``, ``"bright"``; ``None``: the map's own).
+
+    ``reset(seed=s)`` starts the flight that ``rivernav fly --seed s`` flies: the same
+    actions give the same trajectory, bit for bit. ``observation="network"`` gives the
+    64×64 input the networks see instead of the camera frame.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        map: str = "map1",
+        height: float = 5.0,
+        light: Optional[str] = None,
+        seed: Optional[int] = None,
+        render_mode: Optional[str] = "rgb_array",
+        observation: str = "camera",
+        max_steps: Optional[int] = None,
+    ) -> None:
+        if not isinstance(map, str):
+            raise TypeError(f"map: a catalogue name or spec string, not {type(map).__name__}")
+        if isinstance(height, bool) or not isinstance(height, (int, float)) or not math.isfinite(height):
+            raise TypeError(f"height: a number of metres in 1–20, not {height!r}")
+        if observation not in _OBSERVATIONS:
+            raise ValueError(f"observation: 'camera' or 'network', not {observation!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: 'rgb_array' or None, not {render_mode!r}")
+        if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 1):
+            raise ValueError(f"max_steps: a whole number of steps ≥ 1, not {max_steps!r}")
+        self._sim = Sim(map, float(height), light, max_steps)
+        self._seed = seed
+        self._observation = observation
+        self.render_mode = render_mode
+        self.observation_space = spaces.Box(0, 255, _OBSERVATIONS[observation], np.uint8)
+        self.action_space = spaces.Box(-MAX_YAW_RATE_DPS, MAX_YAW_RATE_DPS, (1,), np.float32)
+
+    def _obs(self) -> np.ndarray:
+        raw = self._sim.frame() if self._observation == "camera" else self._sim.network_input()
+        # A read-only view of the bytes the engine rendered: no copy.
+        return np.frombuffer(raw, dtype=np.uint8).reshape(_OBSERVATIONS[self._observation])
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"seed: a whole number ≥ 0, not {seed!r}")
+        super().reset(seed=seed)
+        if seed is None:
+            seed = self._seed if self._seed is not None else int(self.np_random.integers(2**63))
+        info = self._sim.reset(int(seed))
+        return self._obs(), info
+
+    def step(self, action: Any):
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape not in ((), (1,)):
+            raise ValueError(f"action: one yaw rate in deg/s (shape () or (1,)), not shape {a.shape}")
+        value = float(a.reshape(()))
+        if not math.isfinite(value):
+            raise ValueError(f"action: the yaw rate must be finite, in −45…45 deg/s, not {value}")
+        reward, terminated, truncated, info = self._sim.step(value)
+        return self._obs(), reward, terminated, truncated, info
+
+    def render(self) -> Optional[np.ndarray]:
+        if self.render_mode != "rgb_array":
+            return None
+        return np.frombuffer(self._sim.frame(), dtype=np.uint8).reshape(240, 320, 3)
+
+    def record(self, path: str) -> None:
+        """Records the next flight (from the next ``reset``) into ``path`` (``.rrd``), with
+        the layout ``rivernav fly --record`` writes; it opens in ``rivernav view`` and in a
+        stock Rerun viewer (rerun-sdk 0.36.3)."""
+        self._sim.record(str(path))
+
+    def would_take_over(self, pilot: Pilot, yaw_rate_dps: float) -> bool:
+        """Whether ``pilot`` would take over from an agent commanding ``yaw_rate_dps`` now
+        (its takeover rule: held for its look-ahead, the command touches something or
+        leaves the water)."""
+        return self._sim.would_take_over(pilot, float(yaw_rate_dps))
+
+    def pilot_command(self, pilot: Pilot) -> float:
+        """What ``pilot`` would fly from the current state, deg/s."""
+        return self._sim.pilot_command(pilot)
+
+    def close(self) -> None:
+        self._sim.close()
+
+
+class VectorRiverEnv(gym.vector.SyncVectorEnv):
+    """``n`` RiverEnvs stepped together (seeds ``seed``, ``seed + 1``, …). They render one
+    after another: the camera's batched path is not used yet."""
+
+    def __init__(self, n: int, seed: int = 0, **kwargs: Any) -> None:
+        if not isinstance(n, int) or n < 1:
+            raise ValueError(f"n: a whole number of environments ≥ 1, not {n!r}")
+        super().__init__(
+            [lambda k=k: RiverEnv(seed=seed + k, **kwargs) for k in range(n)]
+        )

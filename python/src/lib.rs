@@ -1,0 +1,342 @@
+//! `rivernav._rivernav`: the engine as a Python extension module. `Sim` is one UAV over
+//! one map: the Python policy steers it (the episode's person at the stick), the expert
+//! pilot says what it would fly (the label), the camera renders what the UAV sees, and a
+//! flight can be recorded as `rivernav fly --record` records it. The gymnasium classes in
+//! `rivernav/__init__.py` wrap it.
+
+use std::path::PathBuf;
+
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+use rivernav::camera::{Camera, CameraParams, network_input};
+use rivernav::episode::{Episode, EpisodeConfig, Event, FlightMeta, StepRecord};
+use rivernav::flight::FlightParams;
+use rivernav::observation::Frame;
+use rivernav::pilot::{Pilot as SimPilot, PilotProfile, unsafe_command};
+use rivernav::record::{FlightRecorder, RrdFile, flight_blueprint, log_map};
+use rivernav::world::{Light, World, resolve};
+
+/// The top-down map's longer side in recordings, pixels (as `fly --record`).
+const TOPDOWN_PX: u32 = 2048;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn runtime_error(e: impl std::fmt::Display) -> PyErr {
+    PyRuntimeError::new_err(e.to_string())
+}
+
+/// A flight being recorded.
+struct Recording {
+    file: RrdFile,
+    recorder: FlightRecorder,
+}
+
+/// One UAV over one map, stepped by Python.
+#[pyclass(unsendable)]
+struct Sim {
+    map: String,
+    /// Lives as long as the module: an episode borrows its world.
+    world: &'static World,
+    config: EpisodeConfig,
+    camera: Camera,
+    episode: Option<Episode<'static>>,
+    expert: SimPilot,
+    frame: Option<Frame>,
+    label_dps: f32,
+    record_to: Option<PathBuf>,
+    recording: Option<Recording>,
+}
+
+#[pymethods]
+impl Sim {
+    /// A UAV over `map` (catalogue name or spec) at `height` m, in `light` (dark, normal,
+    /// bright; none: the map's own); flights end after `max_steps` steps (none: three
+    /// times the river's length at 2 m/s).
+    #[new]
+    #[pyo3(signature = (map, height=5.0, light=None, max_steps=None))]
+    fn new(map: &str, height: f32, light: Option<&str>, max_steps: Option<u64>) -> PyResult<Self> {
+        let mut spec = resolve(map).map_err(value_error)?;
+        if let Some(l) = light {
+            spec.light = match l {
+                "dark" => Light::Dark,
+                "normal" => Light::Normal,
+                "bright" => Light::Bright,
+                other => {
+                    return Err(value_error(format!(
+                        "light must be 'dark', 'normal' or 'bright' (or None), not '{other}'"
+                    )));
+                }
+            };
+        }
+        let flight = FlightParams {
+            height_m: height,
+            ..FlightParams::default()
+        };
+        flight
+            .validate()
+            .map_err(|e| value_error(format!("height: {e}")))?;
+        if max_steps == Some(0) {
+            return Err(value_error("max_steps must be at least 1"));
+        }
+        let config = EpisodeConfig {
+            flight,
+            max_time_s: max_steps
+                .map(|n| n as f32 * flight.control_dt_s - flight.control_dt_s / 2.0),
+            ..EpisodeConfig::default()
+        };
+        let camera = Camera::new(CameraParams::default()).map_err(runtime_error)?;
+        Ok(Self {
+            map: map.to_string(),
+            world: Box::leak(Box::new(World::generate(&spec))),
+            config,
+            camera,
+            episode: None,
+            expert: SimPilot::new(PilotProfile::expert(), 0),
+            frame: None,
+            label_dps: 0.0,
+            record_to: None,
+            recording: None,
+        })
+    }
+
+    /// Starts a flight with `seed` (altitude noise and the expert's noise, as `rivernav fly
+    /// --seed`), from the river's start; returns the info of its first observation.
+    fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyDict>> {
+        self.finish_recording()?;
+        self.config.seed = seed;
+        let episode = Episode::new(self.world, self.config.clone()).with_person();
+        self.expert = SimPilot::new(PilotProfile::expert(), seed);
+        self.episode = Some(episode);
+        if let Some(path) = self.record_to.take() {
+            self.start_recording(&path)?;
+        }
+        self.observe()?;
+        self.info(py, None)
+    }
+
+    /// Flies one 0.1 s step with `yaw_rate_dps` (clamped to ±45); returns (reward: metres
+    /// of progress along the river, terminated, truncated, info).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        yaw_rate_dps: f64,
+    ) -> PyResult<(f64, bool, bool, Bound<'py, PyDict>)> {
+        if !yaw_rate_dps.is_finite() {
+            return Err(value_error(format!(
+                "action: the yaw rate must be a finite number of deg/s in −45…45, not {yaw_rate_dps}"
+            )));
+        }
+        let episode = self
+            .episode
+            .as_mut()
+            .ok_or_else(|| runtime_error("call reset() before step()"))?;
+        let before = episode.summary().progress_m;
+        let Some(record) = episode.step_with(0.0, Some(yaw_rate_dps as f32)) else {
+            return Err(runtime_error("the flight has ended: call reset()"));
+        };
+        let progress = episode.summary().progress_m - before;
+        let failed = record.events.iter().any(|e| matches!(e, Event::Failure(_)));
+        let finished = record.events.contains(&Event::Finished);
+        let truncated = record.events.contains(&Event::TimeLimit);
+        let done = episode.is_done();
+        if let Some(r) = self.recording.as_mut() {
+            r.recorder
+                .record(&record, self.frame.as_ref(), None)
+                .map_err(runtime_error)?;
+        }
+        if !done {
+            self.observe()?;
+        }
+        let info = self.info(py, Some(&record))?;
+        if done {
+            self.finish_recording()?;
+        }
+        Ok((
+            f64::from(progress),
+            failed || finished,
+            truncated && !failed,
+            info,
+        ))
+    }
+
+    /// The camera frame of the current observation: 320×240 RGB bytes, row-major.
+    fn frame<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let f = self
+            .frame
+            .as_ref()
+            .ok_or_else(|| runtime_error("call reset() first"))?;
+        Ok(PyBytes::new(py, &f.rgb))
+    }
+
+    /// The network input of the current observation: 64×64 RGB bytes.
+    fn network_input<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let f = self
+            .frame
+            .as_ref()
+            .ok_or_else(|| runtime_error("call reset() first"))?;
+        Ok(PyBytes::new(py, &network_input(f).rgb))
+    }
+
+    /// Records the next flight (from the next `reset`) into `path`, as `rivernav fly
+    /// --record` does; the file is complete when that flight ends or `close()` is called.
+    fn record(&mut self, path: PathBuf) {
+        self.record_to = Some(path);
+    }
+
+    /// Whether `pilot`'s takeover rule judges `yaw_rate_dps` unsafe from the current state
+    /// (held for its look-ahead, it touches something or leaves the water).
+    fn would_take_over(&self, pilot: &Pilot, yaw_rate_dps: f64) -> PyResult<bool> {
+        let episode = self
+            .episode
+            .as_ref()
+            .ok_or_else(|| runtime_error("call reset() first"))?;
+        let p = &pilot.profile;
+        Ok(unsafe_command(
+            self.world,
+            episode.state(),
+            yaw_rate_dps as f32,
+            p.takeover.lookahead_s,
+            p.takeover.margin_m,
+            &self.config.flight,
+        ))
+    }
+
+    /// What `pilot` would fly from the current state, deg/s.
+    fn pilot_command(&self, pilot: &mut Pilot) -> PyResult<f64> {
+        let episode = self
+            .episode
+            .as_ref()
+            .ok_or_else(|| runtime_error("call reset() first"))?;
+        Ok(f64::from(pilot.pilot.command(
+            self.world,
+            episode.state(),
+            &self.config.flight,
+        )))
+    }
+
+    /// Finishes a recording in progress.
+    fn close(&mut self) -> PyResult<()> {
+        self.finish_recording()
+    }
+}
+
+impl Sim {
+    /// Renders the current state and asks the expert for its label.
+    fn observe(&mut self) -> PyResult<()> {
+        let episode = self.episode.as_ref().expect("observed during a flight");
+        let state = *episode.state();
+        self.frame = Some(
+            self.camera
+                .render(self.world, &state)
+                .map_err(runtime_error)?,
+        );
+        self.label_dps = self.expert.command(self.world, &state, &self.config.flight);
+        Ok(())
+    }
+
+    fn info<'py>(
+        &self,
+        py: Python<'py>,
+        record: Option<&StepRecord>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let episode = self.episode.as_ref().expect("info during a flight");
+        let s = episode.summary();
+        let d = PyDict::new(py);
+        d.set_item("expert_dps", self.label_dps)?;
+        d.set_item("distance_m", s.distance_m)?;
+        d.set_item("progress_m", s.progress_m)?;
+        d.set_item("steps", s.steps)?;
+        let failure = record.and_then(|r| {
+            r.events.iter().find_map(|e| match e {
+                Event::Failure(f) => Some(f.cause.name()),
+                _ => None,
+            })
+        });
+        d.set_item("failure", failure)?;
+        d.set_item(
+            "clearance_m",
+            self.world
+                .clearance(
+                    &episode.state().position,
+                    rivernav::episode::CLEARANCE_REACH_M,
+                )
+                .distance_m,
+        )?;
+        let position = episode.state().position;
+        d.set_item("position", (position.x, position.y, position.z))?;
+        Ok(d)
+    }
+
+    fn start_recording(&mut self, path: &std::path::Path) -> PyResult<()> {
+        let id = "python";
+        let file = RrdFile::create(path, flight_blueprint(id, Default::default()))
+            .map_err(runtime_error)?;
+        let topdown = self
+            .camera
+            .topdown(self.world, TOPDOWN_PX)
+            .map_err(runtime_error)?;
+        log_map(&file.stream, self.world, Some(&topdown)).map_err(runtime_error)?;
+        let mut meta = FlightMeta::new(&self.map, &self.world.spec, &self.config);
+        meta.person = true;
+        let recorder = FlightRecorder::new(&file.stream, id, &meta, self.camera.params().hfov_deg)
+            .map_err(runtime_error)?;
+        self.recording = Some(Recording { file, recorder });
+        Ok(())
+    }
+
+    fn finish_recording(&mut self) -> PyResult<()> {
+        if let (Some(r), Some(episode)) = (self.recording.take(), self.episode.as_ref()) {
+            r.recorder
+                .finish(episode.summary())
+                .map_err(runtime_error)?;
+            r.file.finish().map_err(runtime_error)?;
+        }
+        Ok(())
+    }
+}
+
+/// A simulated pilot: `expert`, `beginner` or a Table 2 pilot 1–15.
+#[pyclass(unsendable)]
+struct Pilot {
+    profile: PilotProfile,
+    pilot: SimPilot,
+}
+
+#[pymethods]
+impl Pilot {
+    #[new]
+    #[pyo3(signature = (name, seed=0))]
+    fn new(name: &Bound<'_, PyAny>, seed: u64) -> PyResult<Self> {
+        let name: String = match name.extract::<u32>() {
+            Ok(n) => n.to_string(),
+            Err(_) => name.extract::<String>().map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(
+                    "name: a pilot is 'expert', 'beginner' or a Table 2 number 1–15",
+                )
+            })?,
+        };
+        let profile = PilotProfile::named(&name).map_err(value_error)?;
+        Ok(Self {
+            pilot: SimPilot::new(profile.clone(), seed),
+            profile,
+        })
+    }
+
+    /// The pilot's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.profile.name.clone()
+    }
+}
+
+/// The extension module.
+#[pymodule]
+fn _rivernav(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Sim>()?;
+    m.add_class::<Pilot>()?;
+    m.add("VERSION", rivernav::VERSION)?;
+    Ok(())
+}
