@@ -16,7 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._rivernav import VERSION, Pilot, Sim
+from ._rivernav import VERSION, Pilot, Sim, VecSim
 
 __all__ = ["RiverEnv", "VectorRiverEnv", "Pilot", "VERSION", "MAX_YAW_RATE_DPS"]
 __version__ = VERSION
@@ -114,13 +114,71 @@ class RiverEnv(gym.Env):
         self._sim.close()
 
 
-class VectorRiverEnv(gym.vector.SyncVectorEnv):
-    """``n`` RiverEnvs stepped together (seeds ``seed``, ``seed + 1``, …). They render one
-    after another: the camera's batched path is not used yet."""
+class VectorRiverEnv(gym.vector.VectorEnv):
+    """``n`` UAVs over one map, stepped together, their cameras rendered in batches through
+    the camera's batched path (one GPU submission for up to 32 views). UAV ``i`` flies the
+    flight of ``RiverEnv(seed=seed + i)``; one that ends starts again at the next step
+    (gymnasium's next-step autoreset), with the next seed of its own sequence."""
 
-    def __init__(self, n: int, seed: int = 0, **kwargs: Any) -> None:
-        if not isinstance(n, int) or n < 1:
+    metadata = {"render_modes": [], "autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        n: int,
+        map: str = "map1",
+        height: float = 5.0,
+        light: Optional[str] = None,
+        seed: int = 0,
+        observation: str = "camera",
+        max_steps: Optional[int] = None,
+    ) -> None:
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValueError(f"n: a whole number of environments ≥ 1, not {n!r}")
-        super().__init__(
-            [lambda k=k: RiverEnv(seed=seed + k, **kwargs) for k in range(n)]
+        if not isinstance(map, str):
+            raise TypeError(f"map: a catalogue name or spec string, not {type(map).__name__}")
+        if observation not in _OBSERVATIONS:
+            raise ValueError(f"observation: 'camera' or 'network', not {observation!r}")
+        self._sim = VecSim(n, map, float(height), light, max_steps)
+        self._observation = observation
+        self._seeds = [seed + k for k in range(n)]
+        self._ended = np.zeros(n, dtype=bool)
+        self.num_envs = n
+        self.single_observation_space = spaces.Box(0, 255, _OBSERVATIONS[observation], np.uint8)
+        self.single_action_space = spaces.Box(-MAX_YAW_RATE_DPS, MAX_YAW_RATE_DPS, (1,), np.float32)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, n)
+
+    def _obs(self) -> np.ndarray:
+        raw = self._sim.frames() if self._observation == "camera" else self._sim.network_inputs()
+        return np.frombuffer(raw, dtype=np.uint8).reshape((self.num_envs, *_OBSERVATIONS[self._observation]))
+
+    def _infos(self, infos: list) -> dict:
+        out: dict = {}
+        for i, info in enumerate(infos):
+            out = self._add_info(out, info, i)
+        return out
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ValueError(f"seed: a whole number ≥ 0, not {seed!r}")
+            self._seeds = [int(seed) + k for k in range(self.num_envs)]
+        infos = self._sim.reset(self._seeds)
+        self._ended[:] = False
+        return self._obs(), self._infos(infos)
+
+    def step(self, actions: Any):
+        a = np.asarray(actions, dtype=np.float64).reshape(-1)
+        if a.shape != (self.num_envs,):
+            raise ValueError(
+                f"actions: one yaw rate per environment, shape ({self.num_envs}, 1), not {np.shape(actions)}"
+            )
+        # The next seed of each UAV that starts again.
+        for i in np.flatnonzero(self._ended):
+            self._seeds[i] += self.num_envs
+        rewards, terminated, truncated, infos = self._sim.step(
+            a.tolist(), self._ended.tolist(), self._seeds
         )
+        terminated, truncated = np.array(terminated), np.array(truncated)
+        self._ended = terminated | truncated
+        return self._obs(), np.array(rewards), terminated, truncated, self._infos(infos)

@@ -147,9 +147,8 @@ impl Sim {
                 .record(&record, self.frame.as_ref(), None)
                 .map_err(runtime_error)?;
         }
-        if !done {
-            self.observe()?;
-        }
+        // The final observation too: gymnasium hands it back with the termination.
+        self.observe()?;
         let info = self.info(py, Some(&record))?;
         if done {
             self.finish_recording()?;
@@ -243,31 +242,7 @@ impl Sim {
         record: Option<&StepRecord>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let episode = self.episode.as_ref().expect("info during a flight");
-        let s = episode.summary();
-        let d = PyDict::new(py);
-        d.set_item("expert_dps", self.label_dps)?;
-        d.set_item("distance_m", s.distance_m)?;
-        d.set_item("progress_m", s.progress_m)?;
-        d.set_item("steps", s.steps)?;
-        let failure = record.and_then(|r| {
-            r.events.iter().find_map(|e| match e {
-                Event::Failure(f) => Some(f.cause.name()),
-                _ => None,
-            })
-        });
-        d.set_item("failure", failure)?;
-        d.set_item(
-            "clearance_m",
-            self.world
-                .clearance(
-                    &episode.state().position,
-                    rivernav::episode::CLEARANCE_REACH_M,
-                )
-                .distance_m,
-        )?;
-        let position = episode.state().position;
-        d.set_item("position", (position.x, position.y, position.z))?;
-        Ok(d)
+        info_dict(py, self.world, episode, self.label_dps, record)
     }
 
     fn start_recording(&mut self, path: &std::path::Path) -> PyResult<()> {
@@ -296,6 +271,216 @@ impl Sim {
         }
         Ok(())
     }
+}
+
+/// `n` UAVs over one map, stepped together; their cameras render in batches (one GPU
+/// submission for up to 32 views).
+#[pyclass(unsendable)]
+struct VecSim {
+    world: &'static World,
+    config: EpisodeConfig,
+    camera: Camera,
+    n: usize,
+    episodes: Vec<Episode<'static>>,
+    experts: Vec<SimPilot>,
+    frames: Vec<Frame>,
+    labels: Vec<f32>,
+}
+
+#[pymethods]
+impl VecSim {
+    /// `n` UAVs over `map`, as `Sim` takes it.
+    #[new]
+    #[pyo3(signature = (n, map, height=5.0, light=None, max_steps=None))]
+    fn new(
+        n: usize,
+        map: &str,
+        height: f32,
+        light: Option<&str>,
+        max_steps: Option<u64>,
+    ) -> PyResult<Self> {
+        if n == 0 {
+            return Err(value_error("n: at least one environment"));
+        }
+        let one = Sim::new(map, height, light, max_steps)?;
+        Ok(Self {
+            world: one.world,
+            config: one.config,
+            camera: one.camera,
+            n,
+            episodes: Vec::with_capacity(n),
+            experts: Vec::with_capacity(n),
+            frames: Vec::new(),
+            labels: vec![0.0; n],
+        })
+    }
+
+    /// Starts every flight, flight `i` with `seeds[i]`; returns their infos.
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Vec<u64>,
+    ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        if seeds.len() != self.n {
+            return Err(value_error(format!(
+                "seeds: one per environment ({}), not {}",
+                self.n,
+                seeds.len()
+            )));
+        }
+        self.episodes.clear();
+        self.experts.clear();
+        for &seed in &seeds {
+            let (episode, expert) = self.start(seed);
+            self.episodes.push(episode);
+            self.experts.push(expert);
+        }
+        self.observe()?;
+        (0..self.n).map(|i| self.info(py, i, None)).collect()
+    }
+
+    /// Flies one step of each flight with `actions[i]`; a flight whose `reset[i]` is set
+    /// starts again with `seeds[i]` instead (reward 0). Returns rewards, terminated,
+    /// truncated and infos.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: Vec<f64>,
+        reset: Vec<bool>,
+        seeds: Vec<u64>,
+    ) -> PyResult<(Vec<f64>, Vec<bool>, Vec<bool>, Vec<Bound<'py, PyDict>>)> {
+        let n = self.n;
+        if self.episodes.len() != n {
+            return Err(runtime_error("call reset() before step()"));
+        }
+        if actions.len() != n || reset.len() != n || seeds.len() != n {
+            return Err(value_error(format!(
+                "actions: one yaw rate per environment ({n}), not {}",
+                actions.len()
+            )));
+        }
+        if let Some(a) = actions.iter().find(|a| !a.is_finite()) {
+            return Err(value_error(format!(
+                "actions: every yaw rate must be a finite number of deg/s in −45…45, not {a}"
+            )));
+        }
+        let (mut rewards, mut terms, mut truncs) = (vec![0.0; n], vec![false; n], vec![false; n]);
+        let mut records = Vec::with_capacity(n);
+        for i in 0..n {
+            if reset[i] {
+                let (episode, expert) = self.start(seeds[i]);
+                self.episodes[i] = episode;
+                self.experts[i] = expert;
+                records.push(None);
+                continue;
+            }
+            let episode = &mut self.episodes[i];
+            let before = episode.summary().progress_m;
+            let record = episode
+                .step_with(0.0, Some(actions[i] as f32))
+                .ok_or_else(|| runtime_error(format!("environment {i} has ended: reset it")))?;
+            rewards[i] = f64::from(episode.summary().progress_m - before);
+            let failed = record.events.iter().any(|e| matches!(e, Event::Failure(_)));
+            terms[i] = failed || record.events.contains(&Event::Finished);
+            truncs[i] = record.events.contains(&Event::TimeLimit) && !failed;
+            records.push(Some(record));
+        }
+        self.observe()?;
+        let infos = (0..n)
+            .map(|i| self.info(py, i, records[i].as_ref()))
+            .collect::<PyResult<_>>()?;
+        Ok((rewards, terms, truncs, infos))
+    }
+
+    /// Every flight's camera frame, one after another: n × 240 × 320 × 3 RGB bytes.
+    fn frames<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let rgb: Vec<u8> = self
+            .frames
+            .iter()
+            .flat_map(|f| f.rgb.iter().copied())
+            .collect();
+        PyBytes::new(py, &rgb)
+    }
+
+    /// Every flight's network input: n × 64 × 64 × 3 RGB bytes.
+    fn network_inputs<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        let rgb: Vec<u8> = self
+            .frames
+            .iter()
+            .flat_map(|f| network_input(f).rgb)
+            .collect();
+        PyBytes::new(py, &rgb)
+    }
+}
+
+impl VecSim {
+    /// A flight from the river's start with `seed`, and its expert.
+    fn start(&self, seed: u64) -> (Episode<'static>, SimPilot) {
+        let config = EpisodeConfig {
+            seed,
+            ..self.config.clone()
+        };
+        (
+            Episode::new(self.world, config).with_person(),
+            SimPilot::new(PilotProfile::expert(), seed),
+        )
+    }
+
+    /// Renders every flight's state in batches and asks each expert for its label.
+    fn observe(&mut self) -> PyResult<()> {
+        let states: Vec<_> = self.episodes.iter().map(|e| *e.state()).collect();
+        self.frames = self
+            .camera
+            .render_batch(self.world, &states)
+            .map_err(runtime_error)?;
+        for ((label, expert), state) in self.labels.iter_mut().zip(&mut self.experts).zip(&states) {
+            *label = expert.command(self.world, state, &self.config.flight);
+        }
+        Ok(())
+    }
+
+    fn info<'py>(
+        &self,
+        py: Python<'py>,
+        i: usize,
+        record: Option<&StepRecord>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        info_dict(py, self.world, &self.episodes[i], self.labels[i], record)
+    }
+}
+
+/// What a step's `info` holds: the expert's label for the observation, distance, progress,
+/// steps, the failure's cause, the clearance and the position.
+fn info_dict<'py>(
+    py: Python<'py>,
+    world: &World,
+    episode: &Episode<'_>,
+    label_dps: f32,
+    record: Option<&StepRecord>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let s = episode.summary();
+    let d = PyDict::new(py);
+    d.set_item("expert_dps", label_dps)?;
+    d.set_item("distance_m", s.distance_m)?;
+    d.set_item("progress_m", s.progress_m)?;
+    d.set_item("steps", s.steps)?;
+    let failure = record.and_then(|r| {
+        r.events.iter().find_map(|e| match e {
+            Event::Failure(f) => Some(f.cause.name()),
+            _ => None,
+        })
+    });
+    d.set_item("failure", failure)?;
+    let position = episode.state().position;
+    d.set_item(
+        "clearance_m",
+        world
+            .clearance(&position, rivernav::episode::CLEARANCE_REACH_M)
+            .distance_m,
+    )?;
+    d.set_item("position", (position.x, position.y, position.z))?;
+    Ok(d)
 }
 
 /// A simulated pilot: `expert`, `beginner` or a Table 2 pilot 1–15.
@@ -337,6 +522,7 @@ impl Pilot {
 fn _rivernav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Sim>()?;
     m.add_class::<Pilot>()?;
+    m.add_class::<VecSim>()?;
     m.add("VERSION", rivernav::VERSION)?;
     Ok(())
 }

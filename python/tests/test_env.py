@@ -127,12 +127,33 @@ def test_bad_actions_and_pilots_are_refused():
     assert rivernav.Pilot(11).name == "pilot11"
 
 
-def test_a_vector_env_steps_its_uavs_together():
-    envs = rivernav.VectorRiverEnv(3, seed=4, map="map1", observation="network", max_steps=20)
+def test_a_vector_env_renders_in_batches_what_each_env_sees_alone():
+    envs = rivernav.VectorRiverEnv(3, seed=4, map="map1", max_steps=5)
     obs, info = envs.reset()
-    assert obs.shape == (3, 64, 64, 3)
-    obs, reward, terminated, truncated, info = envs.step(np.zeros((3, 1), dtype=np.float32))
-    assert reward.shape == (3,) and (reward > 0).all()
+    assert obs.shape == (3, 240, 320, 3) and info["expert_dps"].shape == (3,)
+    alone = []
+    for k in range(3):
+        env = rivernav.RiverEnv(map="map1", max_steps=5)
+        o, i = env.reset(seed=4 + k)
+        alone.append([o.copy()])
+        for _ in range(5):
+            o, *_, i = env.step(i["expert_dps"])
+            alone[k].append(o.copy())
+    together = [obs.copy()]
+    ended = []
+    for _ in range(6):
+        obs, reward, terminated, truncated, info = envs.step(info["expert_dps"].reshape(3, 1))
+        together.append(obs.copy())
+        ended.append(terminated | truncated)
+    for k in range(3):
+        for t in range(6):
+            # The batched render gives what one UAV's camera renders alone, within a grey level.
+            diff = np.abs(together[t][k].astype(int) - alone[k][t].astype(int))
+            assert diff.mean() < 0.5, f"UAV {k}, step {t}: {diff.mean()}"
+    assert ended[4].all(), "max_steps=5 truncates every flight at its fifth step"
+    assert (together[6] == together[0]).all(), "then each starts again"
+    with pytest.raises(ValueError, match="one yaw rate per environment"):
+        envs.step(np.zeros(2))
 
 
 def test_the_examples_run():
