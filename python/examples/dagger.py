@@ -15,7 +15,7 @@ def fit(xs, ys):
     return np.linalg.solve(x.T @ x + 1e-2 * np.eye(x.shape[1]), x.T @ y)
 
 
-def main(steps: int = 300, pilot_name: str = "11") -> list:
+def main(steps: int = 300, pilot_name: str = "11", dataset: str = "") -> list:
     env = rivernav.RiverEnv(map="map2", observation="network", max_steps=steps)
     pilot = rivernav.Pilot(pilot_name)
     xs, ys = [], []
@@ -39,12 +39,16 @@ def main(steps: int = 300, pilot_name: str = "11") -> list:
                 xs.append(features(obs))
                 ys.append(command)
                 flown_by_pilot += 1
+                # The same sample rivernav dagger keeps of a takeover step.
+                env.keep(command, pilot.name, flown_by_pilot=True, agent_dps=agent, iteration=k)
             else:
                 command = agent
             obs, _, term, trunc, info = env.step(command)
             if term or trunc:
                 break
         rates.append(flown_by_pilot / (t + 1))
+        if dataset:
+            env.write_dataset(dataset, iteration=k, pilot=pilot.name)
         w = fit(xs, ys)
         print(f"iteration {k}: pilot {pilot.name} flew {100 * rates[-1]:.1f} % of the steps; {len(ys)} samples")
     return rates

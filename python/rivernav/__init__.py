@@ -16,9 +16,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ._rivernav import VERSION, Pilot, Sim, VecSim
+from ._rivernav import VERSION, Pilot, Sim, VecSim, read_dataset
 
-__all__ = ["RiverEnv", "VectorRiverEnv", "Pilot", "VERSION", "MAX_YAW_RATE_DPS"]
+__all__ = ["RiverEnv", "VectorRiverEnv", "Pilot", "read_dataset", "VERSION", "MAX_YAW_RATE_DPS"]
 __version__ = VERSION
 
 #: The yaw-rate limit, deg/s (the paper's ±45).
@@ -109,6 +109,20 @@ class RiverEnv(gym.Env):
     def pilot_command(self, pilot: Pilot) -> float:
         """What ``pilot`` would fly from the current state, deg/s."""
         return self._sim.pilot_command(pilot)
+
+    def keep(self, label_dps: float, pilot: str, flown_by_pilot: bool = True,
+             agent_dps: Optional[float] = None, iteration: int = 0) -> None:
+        """Keeps the current observation as a data-set sample labelled ``label_dps`` (as
+        ``rivernav dagger`` keeps a pilot's takeover step)."""
+        self._sim.keep(float(label_dps), str(pilot), bool(flown_by_pilot),
+                       None if agent_dps is None else float(agent_dps), int(iteration))
+
+    def write_dataset(self, folder: str, iteration: int = 0, pilot: str = "python",
+                      controller: str = "python") -> str:
+        """Writes the samples kept since the last call as ``rivernav dagger``'s data-set
+        chunk ``folder/iter-K/MAP.rnds``; ``rivernav.read_dataset`` (the same reader as
+        ``rivernav dagger``'s) reads it back."""
+        return str(self._sim.write_dataset(str(folder), int(iteration), pilot, controller))
 
     def close(self) -> None:
         self._sim.close()

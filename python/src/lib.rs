@@ -10,10 +10,13 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use rivernav::camera::{Camera, CameraParams, network_input};
+use rivernav::dagger::{
+    ChunkHeader, DataSample, SampleMeta, Timings, chunk_path, read_chunk, write_chunk,
+};
 use rivernav::episode::{Episode, EpisodeConfig, Event, FlightMeta, StepRecord};
 use rivernav::flight::FlightParams;
 use rivernav::observation::Frame;
-use rivernav::pilot::{Pilot as SimPilot, PilotProfile, unsafe_command};
+use rivernav::pilot::{Control, Pilot as SimPilot, PilotProfile, unsafe_command};
 use rivernav::record::{FlightRecorder, RrdFile, flight_blueprint, log_map};
 use rivernav::world::{Light, World, resolve};
 
@@ -48,6 +51,8 @@ struct Sim {
     label_dps: f32,
     record_to: Option<PathBuf>,
     recording: Option<Recording>,
+    /// Samples kept for a data set (`keep`), written by `write_dataset`.
+    kept: Vec<DataSample>,
 }
 
 #[pymethods]
@@ -99,6 +104,7 @@ impl Sim {
             label_dps: 0.0,
             record_to: None,
             recording: None,
+            kept: Vec::new(),
         })
     }
 
@@ -216,10 +222,105 @@ impl Sim {
         )))
     }
 
+    /// Keeps the current observation as a data-set sample labelled `label_dps`, as
+    /// `rivernav dagger` keeps one: by `pilot`, flown by the pilot (`flown_by_pilot`) or the
+    /// agent, whose command was `agent_dps`.
+    #[pyo3(signature = (label_dps, pilot, flown_by_pilot=true, agent_dps=None, iteration=0))]
+    fn keep(
+        &mut self,
+        label_dps: f64,
+        pilot: &str,
+        flown_by_pilot: bool,
+        agent_dps: Option<f64>,
+        iteration: u32,
+    ) -> PyResult<()> {
+        if !label_dps.is_finite() {
+            return Err(value_error(format!(
+                "label_dps: a finite yaw rate, not {label_dps}"
+            )));
+        }
+        let episode = self
+            .episode
+            .as_ref()
+            .ok_or_else(|| runtime_error("call reset() first"))?;
+        let frame = self.frame.as_ref().expect("observed after reset");
+        let state = episode.state();
+        self.kept.push(DataSample {
+            meta: SampleMeta {
+                pilot: pilot.to_string(),
+                map: self.map.clone(),
+                iteration,
+                step: episode.summary().steps,
+                t_s: state.t_s,
+                position: state.position.into(),
+                heading_deg: state.heading_rad.to_degrees(),
+                flown_by: if flown_by_pilot {
+                    Control::Pilot
+                } else {
+                    Control::Agent
+                },
+                label_dps: label_dps as f32,
+                agent_dps: agent_dps.map(|a| a as f32),
+            },
+            image: network_input(frame),
+            features: Vec::new(),
+        });
+        Ok(())
+    }
+
+    /// Writes the samples kept since the last call as `rivernav dagger`'s data-set chunk for
+    /// `iteration` under `folder` (`iter-K/MAP.rnds`, checksummed); returns its path.
+    #[pyo3(signature = (folder, iteration=0, pilot="python", controller="python"))]
+    fn write_dataset(
+        &mut self,
+        folder: PathBuf,
+        iteration: u32,
+        pilot: &str,
+        controller: &str,
+    ) -> PyResult<PathBuf> {
+        let path = chunk_path(&folder, iteration, &self.map);
+        let samples = std::mem::take(&mut self.kept);
+        let header = ChunkHeader {
+            format: 1,
+            iteration,
+            map: self.map.clone(),
+            pilot: pilot.to_string(),
+            controller: controller.to_string(),
+            flights: Vec::new(),
+            timings: Timings::default(),
+            feature_len: 0,
+            samples: samples.iter().map(|s| s.meta.clone()).collect(),
+        };
+        write_chunk(&path, &header, &samples).map_err(runtime_error)?;
+        Ok(path)
+    }
+
     /// Finishes a recording in progress.
     fn close(&mut self) -> PyResult<()> {
         self.finish_recording()
     }
+}
+
+/// Reads a data-set chunk with `rivernav dagger`'s reader: (its header as JSON, each
+/// sample's label and who flew it).
+#[pyfunction]
+fn read_dataset(path: PathBuf) -> PyResult<(String, Vec<(f32, String)>)> {
+    let chunk = read_chunk(&path).map_err(value_error)?;
+    let header = serde_json::to_string(&chunk.header).map_err(runtime_error)?;
+    Ok((
+        header,
+        chunk
+            .samples
+            .iter()
+            .map(|s| {
+                let who = match s.meta.flown_by {
+                    Control::Pilot => "pilot",
+                    Control::Agent => "agent",
+                };
+                (s.meta.label_dps, who.to_string())
+            })
+            .collect(),
+    ))
 }
 
 impl Sim {
@@ -523,6 +624,7 @@ fn _rivernav(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Sim>()?;
     m.add_class::<Pilot>()?;
     m.add_class::<VecSim>()?;
+    m.add_function(wrap_pyfunction!(read_dataset, m)?)?;
     m.add("VERSION", rivernav::VERSION)?;
     Ok(())
 }

@@ -164,3 +164,22 @@ def test_the_examples_run():
     assert behavioural_cloning.main(150) > 0
     rates = dagger.main(100)
     assert len(rates) == 3 and all(0.0 <= r <= 1.0 for r in rates)
+
+
+def test_kept_samples_are_a_data_set_rivernav_dagger_reads(tmp_path):
+    env = rivernav.RiverEnv(map="map2", max_steps=20)
+    _, info = env.reset(seed=1)
+    for t in range(10):
+        env.keep(info["expert_dps"], "expert", flown_by_pilot=t % 2 == 0, agent_dps=0.0, iteration=1)
+        _, _, _, _, info = env.step(info["expert_dps"])
+    path = env.write_dataset(str(tmp_path / "dataset"), iteration=1, pilot="expert")
+    assert path.endswith("iter-1/map2.rnds")
+    header, samples = rivernav.read_dataset(path)
+    assert json.loads(header)["iteration"] == 1 and len(samples) == 10
+    assert [who for _, who in samples] == ["pilot", "agent"] * 5
+    # A damaged chunk is refused with the file named.
+    raw = bytearray(Path(path).read_bytes())
+    raw[-5] ^= 0xFF
+    Path(path).write_bytes(bytes(raw))
+    with pytest.raises(ValueError, match="map2.rnds"):
+        rivernav.read_dataset(path)
