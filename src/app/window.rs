@@ -21,7 +21,7 @@ use super::input::Stick;
 use super::minimap::{self, AGENT, PERSON, Track};
 use super::stats::Percentiles;
 use crate::episode::{Event, StepRecord};
-use crate::inspect::has_display;
+use crate::inspect::{has_display, take_screenshot};
 use crate::nets::Heatmap;
 use crate::observation::Frame;
 use crate::pilot::Control;
@@ -468,24 +468,9 @@ impl PilotWindow {
             ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
             self.requested = true;
         }
-        let shot = ctx.input(|i| {
-            i.events.iter().find_map(|e| match e {
-                egui::Event::Screenshot { image, .. } => Some(image.clone()),
-                _ => None,
-            })
-        });
-        if let Some(image) = shot {
-            let [w, h] = image.size;
-            let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-            if let Err(e) = image::save_buffer(
-                &path,
-                &rgba,
-                w as u32,
-                h as u32,
-                image::ExtendedColorType::Rgba8,
-            ) && let Ok(mut slot) = self.shot_error.lock()
-            {
-                *slot = Some(e.to_string());
+        if let Some(result) = take_screenshot(ctx, &path) {
+            if let (Err(e), Ok(mut slot)) = (result, self.shot_error.lock()) {
+                *slot = Some(e);
             }
             self.controls.update(|s| s.closed = true);
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);

@@ -14,4 +14,4 @@ pub use merge::{Merge, MergeError, MergedFlight};
 pub use read::Stamp;
 pub use read::{ReadError, Recording};
 #[cfg(feature = "viewer")]
-pub use viewer::{ViewError, ViewOptions, ViewReport, has_display, view};
+pub use viewer::{ViewError, ViewOptions, ViewReport, has_display, take_screenshot, view};

@@ -263,26 +263,35 @@ impl eframe::App for Shell {
             ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::UserData::default()));
             self.requested = true;
         }
-        let shot = ctx.input(|i| {
-            i.events.iter().find_map(|e| match e {
-                egui::Event::Screenshot { image, .. } => Some(image.clone()),
-                _ => None,
-            })
-        });
-        if let Some(image) = shot {
-            let [w, h] = image.size;
-            let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-            let result = image::save_buffer(
-                &target,
-                &rgba,
-                w as u32,
-                h as u32,
-                image::ExtendedColorType::Rgba8,
-            );
+        if let Some(result) = take_screenshot(&ctx, &target) {
             if let (Err(e), Ok(mut slot)) = (result, self.error.lock()) {
-                *slot = Some(e.to_string());
+                *slot = Some(e);
             }
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
     }
+}
+
+/// The screenshot that the viewport sent back this frame (after
+/// `ViewportCommand::Screenshot`), written to `path` as PNG: none until it has come,
+/// `Some(Err(why))` when it could not be written.
+pub fn take_screenshot(ctx: &egui::Context, path: &Path) -> Option<Result<(), String>> {
+    let image = ctx.input(|i| {
+        i.events.iter().find_map(|e| match e {
+            egui::Event::Screenshot { image, .. } => Some(image.clone()),
+            _ => None,
+        })
+    })?;
+    let [w, h] = image.size;
+    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+    Some(
+        image::save_buffer(
+            path,
+            &rgba,
+            w as u32,
+            h as u32,
+            image::ExtendedColorType::Rgba8,
+        )
+        .map_err(|e| e.to_string()),
+    )
 }
