@@ -14,20 +14,31 @@ def features(obs: np.ndarray) -> np.ndarray:
     return np.append(thumb - 0.5, 1.0)
 
 
+def demonstrate(env: rivernav.RiverEnv, seed: int, steps: int, xs: list, ys: list) -> None:
+    """The expert flies one flight; each frame's features and the expert's command for it
+    (its label) are appended to ``xs`` and ``ys``."""
+    obs, info = env.reset(seed=seed)
+    for _ in range(steps):
+        xs.append(features(obs))
+        ys.append(info["expert_dps"])
+        obs, _, terminated, truncated, info = env.step(info["expert_dps"])
+        if terminated or truncated:
+            break
+
+
+def fit(xs: list, ys: list) -> np.ndarray:
+    """Ridge regression from features to yaw rate."""
+    x, y = np.array(xs), np.array(ys)
+    return np.linalg.solve(x.T @ x + 1e-2 * np.eye(x.shape[1]), x.T @ y)
+
+
 def main(steps: int = 400) -> float:
     env = rivernav.RiverEnv(map="map1", observation="network", max_steps=steps)
     xs, ys = [], []
     for seed in (1, 2):
-        obs, info = env.reset(seed=seed)
-        for _ in range(steps):
-            xs.append(features(obs))
-            ys.append(info["expert_dps"])
-            # The expert flies; its command is the label of the frame it saw.
-            obs, _, terminated, truncated, info = env.step(info["expert_dps"])
-            if terminated or truncated:
-                break
+        demonstrate(env, seed, steps, xs, ys)
+    w = fit(xs, ys)
     x, y = np.array(xs), np.array(ys)
-    w = np.linalg.solve(x.T @ x + 1e-2 * np.eye(x.shape[1]), x.T @ y)
     print(f"fitted on {len(y)} frames; training RMSE {np.sqrt(np.mean((x @ w - y) ** 2)):.2f} deg/s")
 
     obs, info = env.reset(seed=3)

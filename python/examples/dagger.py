@@ -7,12 +7,7 @@ import sys
 import numpy as np
 import rivernav
 
-from behavioural_cloning import features
-
-
-def fit(xs, ys):
-    x, y = np.array(xs), np.array(ys)
-    return np.linalg.solve(x.T @ x + 1e-2 * np.eye(x.shape[1]), x.T @ y)
+from behavioural_cloning import demonstrate, features, fit
 
 
 def main(steps: int = 300, pilot_name: str = "11", dataset: str = "") -> list:
@@ -20,13 +15,7 @@ def main(steps: int = 300, pilot_name: str = "11", dataset: str = "") -> list:
     pilot = rivernav.Pilot(pilot_name)
     xs, ys = [], []
     # Iteration 0: the expert demonstrates.
-    obs, info = env.reset(seed=0)
-    for _ in range(steps):
-        xs.append(features(obs))
-        ys.append(info["expert_dps"])
-        obs, _, term, trunc, info = env.step(info["expert_dps"])
-        if term or trunc:
-            break
+    demonstrate(env, 0, steps, xs, ys)
     w = fit(xs, ys)
     rates = []
     for k in range(1, 4):

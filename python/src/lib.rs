@@ -113,9 +113,9 @@ impl Sim {
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64) -> PyResult<Bound<'py, PyDict>> {
         self.finish_recording()?;
         self.config.seed = seed;
-        let episode = Episode::new(self.world, self.config.clone()).with_person();
-        self.expert = SimPilot::new(PilotProfile::expert(), seed);
+        let (episode, expert) = start(self.world, &self.config, seed);
         self.episode = Some(episode);
+        self.expert = expert;
         if let Some(path) = self.record_to.take() {
             self.start_recording(&path)?;
         }
@@ -139,14 +139,8 @@ impl Sim {
             .episode
             .as_mut()
             .ok_or_else(|| runtime_error("call reset() before step()"))?;
-        let before = episode.summary().progress_m;
-        let Some(record) = episode.step_with(0.0, Some(yaw_rate_dps as f32)) else {
-            return Err(runtime_error("the flight has ended: call reset()"));
-        };
-        let progress = episode.summary().progress_m - before;
-        let failed = record.events.iter().any(|e| matches!(e, Event::Failure(_)));
-        let finished = record.events.contains(&Event::Finished);
-        let truncated = record.events.contains(&Event::TimeLimit);
+        let (record, progress, terminated, truncated) = fly_step(episode, yaw_rate_dps)
+            .ok_or_else(|| runtime_error("the flight has ended: call reset()"))?;
         let done = episode.is_done();
         if let Some(r) = self.recording.as_mut() {
             r.recorder
@@ -159,12 +153,7 @@ impl Sim {
         if done {
             self.finish_recording()?;
         }
-        Ok((
-            f64::from(progress),
-            failed || finished,
-            truncated && !failed,
-            info,
-        ))
+        Ok((progress, terminated, truncated, info))
     }
 
     /// The camera frame of the current observation: 320×240 RGB bytes, row-major.
@@ -432,7 +421,7 @@ impl VecSim {
         self.episodes.clear();
         self.experts.clear();
         for &seed in &seeds {
-            let (episode, expert) = self.start(seed);
+            let (episode, expert) = start(self.world, &self.config, seed);
             self.episodes.push(episode);
             self.experts.push(expert);
         }
@@ -470,21 +459,16 @@ impl VecSim {
         let mut records = Vec::with_capacity(n);
         for i in 0..n {
             if reset[i] {
-                let (episode, expert) = self.start(seeds[i]);
+                let (episode, expert) = start(self.world, &self.config, seeds[i]);
                 self.episodes[i] = episode;
                 self.experts[i] = expert;
                 records.push(None);
                 continue;
             }
-            let episode = &mut self.episodes[i];
-            let before = episode.summary().progress_m;
-            let record = episode
-                .step_with(0.0, Some(actions[i] as f32))
-                .ok_or_else(|| runtime_error(format!("environment {i} has ended: reset it")))?;
-            rewards[i] = f64::from(episode.summary().progress_m - before);
-            let failed = record.events.iter().any(|e| matches!(e, Event::Failure(_)));
-            terms[i] = failed || record.events.contains(&Event::Finished);
-            truncs[i] = record.events.contains(&Event::TimeLimit) && !failed;
+            let (record, reward, terminated, truncated) =
+                fly_step(&mut self.episodes[i], actions[i])
+                    .ok_or_else(|| runtime_error(format!("environment {i} has ended: reset it")))?;
+            (rewards[i], terms[i], truncs[i]) = (reward, terminated, truncated);
             records.push(Some(record));
         }
         self.observe()?;
@@ -516,18 +500,6 @@ impl VecSim {
 }
 
 impl VecSim {
-    /// A flight from the river's start with `seed`, and its expert.
-    fn start(&self, seed: u64) -> (Episode<'static>, SimPilot) {
-        let config = EpisodeConfig {
-            seed,
-            ..self.config.clone()
-        };
-        (
-            Episode::new(self.world, config).with_person(),
-            SimPilot::new(PilotProfile::expert(), seed),
-        )
-    }
-
     /// Renders every flight's state in batches and asks each expert for its label.
     fn observe(&mut self) -> PyResult<()> {
         let states: Vec<_> = self.episodes.iter().map(|e| *e.state()).collect();
@@ -549,6 +521,32 @@ impl VecSim {
     ) -> PyResult<Bound<'py, PyDict>> {
         info_dict(py, self.world, &self.episodes[i], self.labels[i], record)
     }
+}
+
+/// A flight over `world` from the river's start with `seed`, steered from Python, and the
+/// expert that labels it, seeded as `rivernav fly --seed` seeds its pilot.
+fn start(world: &'static World, config: &EpisodeConfig, seed: u64) -> (Episode<'static>, SimPilot) {
+    let config = EpisodeConfig {
+        seed,
+        ..config.clone()
+    };
+    (
+        Episode::new(world, config).with_person(),
+        SimPilot::new(PilotProfile::expert(), seed),
+    )
+}
+
+/// One step steered with `yaw_rate_dps`: its record, the reward (metres of progress along
+/// the river), terminated (a failure or the river's end) and truncated (the time limit);
+/// none once the flight has ended.
+fn fly_step(episode: &mut Episode<'_>, yaw_rate_dps: f64) -> Option<(StepRecord, f64, bool, bool)> {
+    let before = episode.summary().progress_m;
+    let record = episode.step_with(0.0, Some(yaw_rate_dps as f32))?;
+    let reward = f64::from(episode.summary().progress_m - before);
+    let failed = record.events.iter().any(|e| matches!(e, Event::Failure(_)));
+    let terminated = failed || record.events.contains(&Event::Finished);
+    let truncated = record.events.contains(&Event::TimeLimit) && !failed;
+    Some((record, reward, terminated, truncated))
 }
 
 /// What a step's `info` holds: the expert's label for the observation, distance, progress,
