@@ -16,7 +16,7 @@ use rivernav::dagger::{
 use rivernav::episode::{Episode, EpisodeConfig, Event, FlightMeta, StepRecord};
 use rivernav::flight::FlightParams;
 use rivernav::observation::Frame;
-use rivernav::pilot::{Control, Pilot as SimPilot, PilotProfile, unsafe_command};
+use rivernav::pilot::{Control, Pilot as SimPilot, PilotProfile};
 use rivernav::record::{FlightRecorder, RrdFile, flight_blueprint, log_map};
 use rivernav::world::{Light, World, resolve};
 
@@ -181,19 +181,17 @@ impl Sim {
     }
 
     /// Whether `pilot`'s takeover rule judges `yaw_rate_dps` unsafe from the current state
-    /// (held for its look-ahead, it touches something or leaves the water).
-    fn would_take_over(&self, pilot: &Pilot, yaw_rate_dps: f64) -> PyResult<bool> {
+    /// (held for its look-ahead, it touches something the pilot sees or leaves the water).
+    fn would_take_over(&self, pilot: &mut Pilot, yaw_rate_dps: f64) -> PyResult<bool> {
         let episode = self
             .episode
             .as_ref()
             .ok_or_else(|| runtime_error("call reset() first"))?;
-        let p = &pilot.profile;
-        Ok(unsafe_command(
+        Ok(pilot.pilot.judges_unsafe(
             self.world,
             episode.state(),
             yaw_rate_dps as f32,
-            p.takeover.lookahead_s,
-            p.takeover.margin_m,
+            Control::Agent,
             &self.config.flight,
         ))
     }

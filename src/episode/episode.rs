@@ -10,7 +10,7 @@ use super::{EpisodeConfig, Event, OnFailure, StepRecord, Summary};
 use crate::failure::{Verdict, check};
 use crate::flight::{FlightParams, FlightState, integrate};
 use crate::observation::{Frame, Observation, Sensor, SensorError};
-use crate::pilot::{Control, Pilot, Supervision, Transition, unsafe_command};
+use crate::pilot::{Control, Pilot, Supervision, Transition};
 use crate::policy::{Controller, Explanation};
 use crate::world::{RiverCoord, World};
 
@@ -234,7 +234,7 @@ impl<'a> Episode<'a> {
             Some(Successor::Person) | None => {}
         }
         let mut events = Vec::new();
-        let control = match (agent_dps, &self.pilot) {
+        let control = match (agent_dps, &mut self.pilot) {
             (Some(_), _) if self.person => {
                 let control = match pilot_dps {
                     Some(_) => Control::Pilot,
@@ -253,13 +253,9 @@ impl<'a> Episode<'a> {
             }
             (Some(_), Some(_)) if !self.pilot_takes_over => Control::Agent,
             (Some(agent), Some(pilot)) => {
-                let p = &pilot.profile;
-                let (lookahead, margin) = match self.supervision.control {
-                    Control::Agent => (p.takeover.lookahead_s, p.takeover.margin_m),
-                    Control::Pilot => (p.handback.lookahead_s, p.handback.margin_m),
-                };
                 let agent_unsafe =
-                    unsafe_command(world, &observed, agent, lookahead, margin, flight);
+                    pilot.judges_unsafe(world, &observed, agent, self.supervision.control, flight);
+                let p = &pilot.profile;
                 match self
                     .supervision
                     .update(agent_unsafe, dt, p.reaction_delay_s, &p.handback)

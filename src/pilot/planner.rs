@@ -1,10 +1,11 @@
-//! The expert planner: a pilot with privileged knowledge of the map. Each control step it
-//! rolls a fan of constant yaw-rate arcs forward and flies the safest one that follows the
-//! river's free corridor.
+//! The pilots' planner. Each control step it rolls a fan of constant yaw-rate arcs forward
+//! and flies the safest one that follows the river's free corridor, knowing only the
+//! obstacles in the pilot's view.
 
 use serde::{Deserialize, Serialize};
 
 use super::rollout::predict;
+use super::sight::View;
 use crate::flight::{FlightParams, FlightState};
 use crate::world::World;
 
@@ -26,6 +27,9 @@ pub struct PlannerParams {
     /// Cost of turning the other way than last planned, so a pilot commits to one side of an
     /// obstacle instead of dithering (default: 250, a little more than 0.2 s of earlier contact).
     pub switch_cost: f32,
+    /// Where in the corridor the pilot likes to fly: offset from its middle, m (+ left).
+    #[serde(default)]
+    pub side_offset_m: f32,
 }
 
 impl Default for PlannerParams {
@@ -40,18 +44,39 @@ impl Default for PlannerParams {
             heading_weight: 30.0,
             smooth_weight: 0.002,
             switch_cost: 250.0,
+            side_offset_m: 0.0,
         }
     }
 }
 
-/// Chooses the best candidate yaw rate from `state`, deg/s; `previous_dps` is the last plan.
+impl PlannerParams {
+    /// The planner of a pilot with `strategy`: an aggressive pilot keeps less margin and
+    /// smooths less; each keeps to its side.
+    pub fn with_strategy(strategy: &super::Strategy) -> Self {
+        let base = Self::default();
+        let a = strategy.aggressiveness.clamp(0.0, 1.0);
+        Self {
+            safety_margin_m: base.safety_margin_m * (1.25 - 0.5 * a),
+            smooth_weight: base.smooth_weight * (1.5 - a),
+            side_offset_m: strategy.side_offset_m,
+            ..base
+        }
+    }
+}
+
+/// Chooses the best candidate yaw rate from `state`, deg/s; `previous_dps` is the last plan;
+/// obstacles out of `view` are unknown.
 pub fn plan(
     world: &World,
     state: &FlightState,
     previous_dps: f32,
     params: &PlannerParams,
     flight: &FlightParams,
+    view: &View,
 ) -> f32 {
+    // A side preference never takes the pilot out of the middle half of the corridor.
+    let half = 0.5 * world.river.corridor_half_m;
+    let side_m = params.side_offset_m.clamp(-half, half);
     let mut best = (f32::INFINITY, 0.0);
     for &c in &params.candidates_dps {
         let c = flight.clamp_command(c);
@@ -62,6 +87,7 @@ pub fn plan(
             params.horizon_s,
             params.safety_margin_m,
             flight,
+            view,
         );
         let mut cost = 0.0;
         if let Some(t) = p.contact_s {
@@ -69,7 +95,7 @@ pub fn plan(
             cost += 1000.0 * (params.horizon_s - t + 1.0);
         }
         let s_end = p.end.progress_m;
-        let lateral_err = p.end_lateral_m - world.river.corridor_offset_at(s_end);
+        let lateral_err = p.end_lateral_m - world.river.corridor_offset_at(s_end) - side_m;
         let heading_err = wrap_angle(p.end.heading_rad - world.river.heading_at(s_end));
         cost += params.lateral_weight * lateral_err * lateral_err
             + params.heading_weight * heading_err * heading_err

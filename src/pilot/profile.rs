@@ -1,11 +1,14 @@
 //! Skill profiles of simulated pilots: the paper's 15 human subjects (Table 2) become
-//! planners with a reaction delay, command noise and smoothing, and their own judgement of
-//! when the agent is unsafe.
+//! planners that differ the way people do: what they see (view cone, range, misjudged
+//! distances), their strategy (side of the river, aggressiveness), their reaction time,
+//! noise and smoothing, when they judge the agent unsafe, and how they tire over DAgger's
+//! iterations.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::sight::Sight;
 use super::takeover::{HandbackRule, TakeoverRule};
 
 /// Expertise level (the paper's Table 2).
@@ -35,8 +38,36 @@ pub struct PilotProfile {
     pub takeover: TakeoverRule,
     /// When it gives control back.
     pub handback: HandbackRule,
+    /// What it sees (default: everything, exactly).
+    #[serde(default)]
+    pub sight: Sight,
+    /// How it flies.
+    #[serde(default)]
+    pub strategy: Strategy,
+    /// Share added to its reaction delay and command noise per DAgger iteration, as it
+    /// tires (expert: 0.04; beginner: 0.12).
+    #[serde(default)]
+    pub fatigue_per_iteration: f32,
     /// Seed of its command noise.
     pub seed: u64,
+}
+
+/// How a pilot likes to fly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Strategy {
+    /// Where in the corridor it keeps: offset from the middle, m (+ left).
+    pub side_offset_m: f32,
+    /// 0 (cautious: wide margins, smooth turns) to 1 (aggressive: tight margins, sharp turns).
+    pub aggressiveness: f32,
+}
+
+impl Default for Strategy {
+    fn default() -> Self {
+        Self {
+            side_offset_m: 0.0,
+            aggressiveness: 0.5,
+        }
+    }
 }
 
 /// The paper's Table 2: the levels of pilots 1–15 (groups of five: ridge, ResNet-8, VAE).
@@ -71,6 +102,13 @@ impl PilotProfile {
                 lookahead_s: 3.0,
                 margin_m: 0.6,
             },
+            sight: Sight {
+                range_m: 8.0,
+                half_fov_deg: 55.0,
+                distance_noise_m: 0.05,
+            },
+            strategy: Strategy::default(),
+            fatigue_per_iteration: 0.04,
             seed: 0,
         }
     }
@@ -93,36 +131,86 @@ impl PilotProfile {
                 lookahead_s: 2.0,
                 margin_m: 0.4,
             },
+            sight: Sight {
+                range_m: 5.0,
+                half_fov_deg: 40.0,
+                distance_noise_m: 0.2,
+            },
+            strategy: Strategy::default(),
+            fatigue_per_iteration: 0.12,
             seed: 1,
         }
     }
 
-    /// Pilot `n` (1–15) of Table 2: its level's profile with individual variation (±20 %)
-    /// drawn from a fixed seed, so each pilot is a different but repeatable person.
+    /// Pilot `n` (1–15) of Table 2: its level's profile with individual variation (±20 %
+    /// on skills and sight; a side of the river, more marked in beginners; an aggressiveness
+    /// of its own) drawn from a fixed seed, so each pilot is a different but repeatable person.
     pub fn table2(n: u32) -> Option<Self> {
+        Self::table2_drawn(n, 0)
+    }
+
+    /// Pilot `n` of Table 2 as draw `draw` of its variation: another person of the same
+    /// level (draw 0 is `table2(n)`), for repeating a study with independent pilots.
+    pub fn table2_drawn(n: u32, draw: u64) -> Option<Self> {
         let level = *TABLE2_LEVELS.get((n as usize).checked_sub(1)?)?;
         let base = match level {
             Level::Expert => Self::expert(),
             Level::Beginner => Self::beginner(),
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(1000 + n as u64);
+        let seed = 1000 + n as u64 + 1000 * draw;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut vary = |v: f32| v * rng.random_range(0.8..1.2);
+        let (reaction_delay_s, command_noise_dps, responsiveness) = (
+            vary(base.reaction_delay_s),
+            vary(base.command_noise_dps),
+            vary(base.responsiveness).min(1.0),
+        );
+        let takeover = TakeoverRule {
+            lookahead_s: vary(base.takeover.lookahead_s),
+            margin_m: vary(base.takeover.margin_m),
+        };
+        let min_hold_s = vary(base.handback.min_hold_s);
+        let sight = Sight {
+            range_m: vary(base.sight.range_m),
+            half_fov_deg: vary(base.sight.half_fov_deg),
+            distance_noise_m: vary(base.sight.distance_noise_m),
+        };
+        let fatigue_per_iteration = vary(base.fatigue_per_iteration);
+        let side_m = match level {
+            Level::Expert => 0.3,
+            Level::Beginner => 0.8,
+        };
+        let strategy = Strategy {
+            side_offset_m: rng.random_range(-side_m..side_m),
+            aggressiveness: rng.random_range(0.2..0.8),
+        };
         Some(Self {
             name: format!("pilot{n}"),
             level,
-            reaction_delay_s: vary(base.reaction_delay_s),
-            command_noise_dps: vary(base.command_noise_dps),
-            responsiveness: vary(base.responsiveness).min(1.0),
-            takeover: TakeoverRule {
-                lookahead_s: vary(base.takeover.lookahead_s),
-                margin_m: vary(base.takeover.margin_m),
-            },
+            reaction_delay_s,
+            command_noise_dps,
+            responsiveness,
+            takeover,
             handback: HandbackRule {
-                min_hold_s: vary(base.handback.min_hold_s),
+                min_hold_s,
                 ..base.handback
             },
-            seed: 1000 + n as u64,
+            sight,
+            strategy,
+            fatigue_per_iteration,
+            seed,
         })
+    }
+
+    /// The pilot as it flies in DAgger iteration `k` (0: its demonstrations): slower and
+    /// noisier by its fatigue, the paper's reason for stopping after three iterations.
+    pub fn at_iteration(&self, k: u32) -> Self {
+        let tired = 1.0 + self.fatigue_per_iteration * k as f32;
+        Self {
+            reaction_delay_s: self.reaction_delay_s * tired,
+            command_noise_dps: self.command_noise_dps * tired,
+            ..self.clone()
+        }
     }
 
     /// Resolves `expert`, `beginner`, `N` or `pilotN`.
@@ -167,5 +255,30 @@ mod tests {
         }
         assert_eq!(PilotProfile::named("pilot11").unwrap().level, Level::Expert);
         assert!(PilotProfile::named("pilot99").is_err());
+    }
+
+    #[test]
+    fn pilots_tire_over_iterations_and_beginners_more() {
+        let (e, b) = (PilotProfile::expert(), PilotProfile::beginner());
+        assert_eq!(e.at_iteration(0), e);
+        let grow = |p: &PilotProfile| p.at_iteration(3).command_noise_dps / p.command_noise_dps;
+        assert!(grow(&e) > 1.0 && grow(&b) > grow(&e));
+        assert!(b.at_iteration(2).reaction_delay_s > b.reaction_delay_s);
+    }
+
+    #[test]
+    fn table2_pilots_have_their_own_strategies_and_beginners_see_less() {
+        let all: Vec<PilotProfile> = (1..=15).filter_map(PilotProfile::table2).collect();
+        let sides: Vec<f32> = all.iter().map(|p| p.strategy.side_offset_m).collect();
+        assert!(sides.iter().any(|s| *s > 0.05) && sides.iter().any(|s| *s < -0.05));
+        let mean_range = |level| {
+            let v: Vec<f32> = all
+                .iter()
+                .filter(|p| p.level == level)
+                .map(|p| p.sight.range_m)
+                .collect();
+            v.iter().sum::<f32>() / v.len() as f32
+        };
+        assert!(mean_range(Level::Expert) > mean_range(Level::Beginner));
     }
 }

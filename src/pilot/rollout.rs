@@ -1,8 +1,9 @@
 //! Rolling a constant yaw-rate command forward through the flight model: the prediction
 //! both the expert planner and the takeover rule are built on.
 
+use super::sight::View;
 use crate::flight::{FlightParams, FlightState, integrate};
-use crate::world::World;
+use crate::world::{Contact, World};
 
 /// What a constant command leads to within a horizon.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,7 +22,8 @@ pub struct Prediction {
 pub const ROLLOUT_DT_S: f32 = 0.2;
 
 /// Predicts `horizon_s` of flight under a constant `command_dps`, checking for contact with
-/// the airframe radius grown by `margin_m`.
+/// the airframe radius grown by `margin_m`; obstacles out of `view` are not known (the
+/// terrain always is).
 pub fn predict(
     world: &World,
     start: &FlightState,
@@ -29,6 +31,7 @@ pub fn predict(
     horizon_s: f32,
     margin_m: f32,
     flight: &FlightParams,
+    view: &View,
 ) -> Prediction {
     let mut state = *start;
     let mut contact_s = None;
@@ -47,10 +50,12 @@ pub fn predict(
         {
             leaves_water_s = Some(t);
         }
-        if world
-            .contact(&state.position, flight.radius_m + margin_m, &coord)
-            .is_some()
-        {
+        let touches = match world.contact(&state.position, flight.radius_m + margin_m, &coord) {
+            Some(Contact::Obstacle(_)) => view.sees(state.position.xy()),
+            Some(Contact::Terrain) => true,
+            None => false,
+        };
+        if touches {
             contact_s = Some(t);
             break;
         }

@@ -12,6 +12,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::rollout::predict;
+use super::sight::View;
 use crate::flight::{FlightParams, FlightState};
 use crate::world::World;
 
@@ -37,8 +38,8 @@ pub struct HandbackRule {
     pub margin_m: f32,
 }
 
-/// Whether the agent's command, held for the look-ahead, touches something (with the
-/// margin) or leaves the water.
+/// Whether the agent's command, held for the look-ahead, touches something in `view`
+/// (with the margin) or leaves the water.
 pub fn unsafe_command(
     world: &World,
     state: &FlightState,
@@ -46,6 +47,7 @@ pub fn unsafe_command(
     lookahead_s: f32,
     margin_m: f32,
     flight: &FlightParams,
+    view: &View,
 ) -> bool {
     let p = predict(
         world,
@@ -54,6 +56,7 @@ pub fn unsafe_command(
         lookahead_s,
         margin_m,
         flight,
+        view,
     );
     p.contact_s.is_some() || p.leaves_water_s.is_some()
 }
