@@ -163,7 +163,8 @@ fn person(
 #[test]
 fn a_person_is_a_dagger_pilot_and_closing_mid_flight_commits_nothing_of_it() {
     use rivernav::dagger::{
-        DaggerConfig, Mode, RunOptions, TrainingBudget, chunk_path, dataset_dir, read_chunk, run,
+        DaggerConfig, Mode, RunOptions, Starts, TrainingBudget, chunk_path, dataset_dir,
+        read_chunk, run,
     };
     use rivernav::pilot::{Control, PilotProfile};
     use rivernav::policy::{ControllerKind, assets_dir};
@@ -192,6 +193,7 @@ fn a_person_is_a_dagger_pilot_and_closing_mid_flight_commits_nothing_of_it() {
         encoder_sha256: None,
         trainer: None,
         person: true,
+        starts: Starts::SameStretch,
     };
     let mut fly = |close_at, resume| {
         let controls = Controls::new(true);

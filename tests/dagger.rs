@@ -1,5 +1,6 @@
-//! Intervention-based DAgger: it learns from takeovers, its data set survives kills, and
-//! a damaged data set is reported, never used.
+//! Intervention-based DAgger: it aggregates every takeover and retrains on the whole
+//! aggregate, its starts are common to pilots, its data set survives kills, and a damaged
+//! data set is reported, never used.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -7,8 +8,8 @@ use std::time::{Duration, Instant};
 
 use rivernav::camera::{Camera, CameraParams};
 use rivernav::dagger::{
-    DaggerConfig, DataSample, Mode, RunOptions, TrainingBudget, chunk_path, dataset_dir, read_all,
-    run, weights_dir,
+    DaggerConfig, DataSample, Mode, RunOptions, Starts, TrainingBudget, chunk_path, dataset_dir,
+    read_all, run, weights_dir,
 };
 use rivernav::pilot::PilotProfile;
 use rivernav::policy::{ControllerKind, assets_dir};
@@ -31,11 +32,19 @@ fn config(seed: u64, maps: &[&str], steps: usize, iterations: u32) -> DaggerConf
         encoder_sha256: None,
         trainer: None,
         person: false,
+        starts: Starts::SameStretch,
     }
 }
 
+/// The bytes of iteration `k`'s weights.
+fn weights(out: &Path, k: u32) -> Vec<u8> {
+    std::fs::read(weights_dir(out, k).join("vae_head.safetensors")).unwrap()
+}
+
+// Whether intervention rates fall over the iterations is one of the paper's claims, which
+// the study's report tests; here the loop's mechanics are checked.
 #[test]
-fn dagger_adds_takeover_data_and_lowers_the_intervention_rate_over_seeds() {
+fn dagger_aggregates_every_takeover_and_retrains_on_the_whole_aggregate() {
     let encoder = assets_dir().unwrap().join("vae.safetensors");
     let mut camera = Camera::new(CameraParams {
         width: 128,
@@ -43,16 +52,62 @@ fn dagger_adds_takeover_data_and_lowers_the_intervention_rate_over_seeds() {
         ..CameraParams::default()
     })
     .unwrap();
-    let mut first = Vec::new();
-    let mut last = Vec::new();
-    let mut added = 0;
-    // Seeds 1-12 in a row, on the two hard maps, where the first policy needs help most.
-    // Retraining is chaotic: pixels one level apart (Mesa 25 against 22.3) turned one seed's
-    // iteration 3 from 0 to 0.18, which six seeds could not absorb; twelve leave a margin
-    // of ~2.5x the threshold on both drivers.
-    for seed in 1..=12 {
+    // Beginner pilot 1 on the two hard maps: its first policy needs help.
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = config(1, &["map5", "map6"], 250, 3);
+    cfg.pilot = PilotProfile::named("1").unwrap();
+    let options = RunOptions {
+        out: dir.path(),
+        resume: false,
+        record: false,
+        encoder: &encoder,
+        person: None,
+    };
+    let reports = run(&cfg, &options, &mut camera, &mut |_| {}).unwrap();
+    assert_eq!(reports.len(), 4);
+    let mut total = 0;
+    for r in &reports {
+        // Demonstrations keep every step; later iterations every takeover step, no more.
+        let expected = match r.iteration {
+            0 => r.combined.steps as usize,
+            _ => (r.combined.pilot_time_s / 0.1).round() as usize,
+        };
+        assert_eq!(r.new_samples, expected, "iteration {}", r.iteration);
+        total += r.new_samples;
+        assert_eq!(r.total_samples, total, "iteration {}", r.iteration);
+        // Each retraining saw the whole aggregate so far (or kept the policy when nothing
+        // was added).
+        let training = r.training.as_ref().unwrap();
+        assert_eq!(training.samples, total, "iteration {}", r.iteration);
+        if r.iteration > 0 {
+            let changed = weights(dir.path(), r.iteration) != weights(dir.path(), r.iteration - 1);
+            assert_eq!(changed, r.new_samples > 0, "iteration {}", r.iteration);
+            assert_eq!(training.loss.is_none(), r.new_samples == 0);
+        }
+        assert!(r.label_roughness_dps.is_some() || r.new_samples < 2);
+    }
+    assert!(reports[1].new_samples > 0, "no takeover in iteration 1");
+    // The data set on disk is exactly the aggregate, in order, labelled by the pilot.
+    let on_disk = samples(dir.path(), 3, &["map5", "map6"]);
+    assert_eq!(on_disk.len(), total);
+    assert!(on_disk.iter().all(|s| s.meta.pilot == "pilot1"));
+}
+
+#[test]
+fn fresh_starts_are_common_to_every_pilot_with_the_same_seed() {
+    let encoder = assets_dir().unwrap().join("vae.safetensors");
+    let mut camera = Camera::new(CameraParams {
+        width: 128,
+        height: 96,
+        ..CameraParams::default()
+    })
+    .unwrap();
+    // Different pilots in runs of different seeds: only the start seed is shared.
+    let mut first_position = |pilot: &str, run_seed: u64, starts: Starts| {
         let dir = tempfile::tempdir().unwrap();
-        let cfg = config(seed, &["map5", "map6"], 300, 3);
+        let mut cfg = config(run_seed, &["map1"], 5, 0);
+        cfg.pilot = PilotProfile::named(pilot).unwrap();
+        cfg.starts = starts;
         let options = RunOptions {
             out: dir.path(),
             resume: false,
@@ -60,24 +115,13 @@ fn dagger_adds_takeover_data_and_lowers_the_intervention_rate_over_seeds() {
             encoder: &encoder,
             person: None,
         };
-        let reports = run(&cfg, &options, &mut camera, &mut |_| {}).unwrap();
-        assert_eq!(reports.len(), 4);
-        for r in &reports[1..] {
-            // Every takeover step became a sample.
-            let pilot_steps = (r.combined.pilot_time_s / 0.1).round() as usize;
-            assert_eq!(r.new_samples, pilot_steps, "iteration {}", r.iteration);
-        }
-        added += reports[1].new_samples;
-        first.push(reports[1].combined.intervention_rate);
-        last.push(reports[3].combined.intervention_rate);
-    }
-    assert!(added > 0, "no takeover data in iteration 1 for any seed");
-    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
-    eprintln!("intervention rate, iteration 1: {first:?}; iteration 3: {last:?}");
-    assert!(
-        mean(&last) < mean(&first) - 0.02,
-        "iteration 1: {first:?}, iteration 3: {last:?}"
-    );
+        run(&cfg, &options, &mut camera, &mut |_| {}).unwrap();
+        samples(dir.path(), 0, &["map1"])[0].meta.position
+    };
+    let a = first_position("3", 1, Starts::Fresh { seed: 7 });
+    assert_eq!(a, first_position("12", 2, Starts::Fresh { seed: 7 }));
+    assert_ne!(a, first_position("3", 1, Starts::Fresh { seed: 8 }));
+    assert_ne!(a, first_position("3", 1, Starts::SameStretch));
 }
 
 /// The run's samples, in data set order.

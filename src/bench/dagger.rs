@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::camera::Camera;
-use crate::dagger::{DaggerConfig, DaggerError, Mode, RunOptions, Timings, TrainingBudget};
+use crate::dagger::{DaggerConfig, DaggerError, Mode, RunOptions, Starts, Timings, TrainingBudget};
 use crate::pilot::PilotProfile;
 use crate::policy::ControllerKind;
 use crate::world::TRAINING_MAPS;
@@ -54,6 +54,7 @@ pub fn bench_dagger(
             encoder_sha256: None,
             trainer: None,
             person: false,
+            starts: Starts::SameStretch,
         };
         let options = RunOptions {
             out: &dir,

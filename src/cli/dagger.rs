@@ -8,7 +8,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::camera::{Camera, CameraParams};
 use rivernav::dagger::{
-    DaggerConfig, IterationReport, Mode, Progress, RunOptions, TrainerCommand, TrainingBudget, run,
+    DaggerConfig, IterationReport, Mode, Progress, RunOptions, Starts, TrainerCommand,
+    TrainingBudget, run,
 };
 use rivernav::nets::{BetaVae, Model};
 use rivernav::pilot::PilotProfile;
@@ -60,6 +61,11 @@ pub struct DaggerArgs {
     /// Seed of the starts, the pilot's noise and the training.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Start each iteration's flights at fresh random places drawn from this seed, the
+    /// iteration and the map only (so runs with the same value fly the same starts);
+    /// without it every iteration flies the same stretch.
+    #[arg(long, value_name = "SEED")]
+    fresh_starts: Option<u64>,
     /// Camera width, pixels.
     #[arg(long, default_value_t = 320)]
     width: u32,
@@ -145,6 +151,9 @@ pub fn run_dagger(a: &DaggerArgs) -> anyhow::Result<()> {
         encoder_sha256,
         trainer,
         person,
+        starts: a
+            .fresh_starts
+            .map_or(Starts::SameStretch, |seed| Starts::Fresh { seed }),
     };
     let mut camera = Camera::new(params)?;
     let window = match person {

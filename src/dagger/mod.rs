@@ -25,10 +25,10 @@ pub use demos::{DemoParams, collect_demos};
 pub use learner::{LearnError, Learner, TrainReport, TrainingBudget};
 pub use person::Person;
 pub use run::{
-    DaggerConfig, DaggerError, IterationReport, Mode, Progress, RunOptions, dataset_dir, run,
-    weights_dir,
+    DaggerConfig, DaggerError, IterationReport, Mode, Progress, RunOptions, Starts, dataset_dir,
+    run, weights_dir,
 };
-pub use samples::{Keep, SampleKeeper};
+pub use samples::{Keep, SampleKeeper, label_roughness};
 pub use timing::{TimedCamera, Timings};
 pub use trainer::{TrainerCommand, TrainerError};
 pub use views::collect_views;

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::dataset::{self, ChunkHeader, DataSample, DatasetError, chunk_path};
 use super::learner::{LearnError, Learner, TrainReport, TrainingBudget};
 use super::person::Person;
-use super::samples::{Keep, SampleKeeper};
+use super::samples::{Keep, SampleKeeper, label_roughness};
 use super::timing::{TimedCamera, Timings};
 use super::trainer::TrainerCommand;
 use crate::camera::{Camera, CameraError};
@@ -71,6 +71,32 @@ pub struct DaggerConfig {
     /// name then only labels the data.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub person: bool,
+    /// Where each iteration's flights start.
+    #[serde(default, skip_serializing_if = "Starts::is_same_stretch")]
+    pub starts: Starts,
+}
+
+/// Where the flights of each iteration start on each map.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Starts {
+    /// The same stretch every iteration, from a start drawn from the run's seed (as the
+    /// paper's pilots flew each map again).
+    #[default]
+    SameStretch,
+    /// A fresh start each iteration, drawn from `seed`, the iteration and the map only:
+    /// every run with the same `seed` (every pilot of a study) flies the same starts
+    /// (common random numbers).
+    Fresh {
+        /// The start sets' seed.
+        seed: u64,
+    },
+}
+
+impl Starts {
+    fn is_same_stretch(&self) -> bool {
+        *self == Starts::SameStretch
+    }
 }
 
 /// What a run needs besides its settings.
@@ -131,6 +157,10 @@ pub struct IterationReport {
     pub new_samples: usize,
     /// Samples in the aggregate after it.
     pub total_samples: usize,
+    /// How unsteady the pilot's labels of this iteration were (`label_roughness`), deg/s
+    /// per step.
+    #[serde(default)]
+    pub label_roughness_dps: Option<f32>,
     /// The retraining (none when resumed without its report).
     pub training: Option<TrainReport>,
     /// Where the time went (units done in this process only).
@@ -231,6 +261,7 @@ pub fn run(
             let mut timings = Timings::default();
             let mut maps = Vec::new();
             let mut new_samples = 0;
+            let mut roughness = Vec::new();
             for (map, world) in config.maps.iter().zip(&worlds) {
                 let path = chunk_path(&data, k, map);
                 let t = Instant::now();
@@ -265,6 +296,7 @@ pub fn run(
                     (header, flown.1)
                 };
                 new_samples += chunk.1.len();
+                roughness.extend(label_roughness(&chunk.1).map(|r| (r, chunk.1.len())));
                 maps.push((map.clone(), combine(&chunk.0.flights)));
                 aggregate.push(chunk.1);
             }
@@ -314,8 +346,12 @@ pub fn run(
             if let Some(r) = &training {
                 write_json(&report_path, r)?;
             }
+            let weight: usize = roughness.iter().map(|(_, n)| n).sum();
             let report = IterationReport {
                 iteration: k,
+                label_roughness_dps: (weight > 0).then(|| {
+                    roughness.iter().map(|(r, n)| r * *n as f32).sum::<f32>() / weight as f32
+                }),
                 combined: combine(&maps.iter().map(|(_, m)| m.clone()).collect::<Vec<_>>()),
                 maps,
                 new_samples,
@@ -396,11 +432,12 @@ fn fly_unit(
     agent: Option<Loaded>,
     progress: &mut dyn FnMut(Progress<'_>),
 ) -> Result<(ChunkHeader, Vec<DataSample>), DaggerError> {
-    // Every iteration flies the same stretch of each map (as the paper's pilots flew each
-    // map again), from a start seeded by the run and the map; the noise differs per
-    // iteration.
+    // The noise differs per iteration; the start as `config.starts` says.
     let seed = unit_seed(config.seed, k, map);
-    let start_seed = unit_seed(config.seed, u32::MAX, map);
+    let start_seed = match config.starts {
+        Starts::SameStretch => unit_seed(config.seed, u32::MAX, map),
+        Starts::Fresh { seed } => unit_seed(seed, k, map),
+    };
     let start_m = random_start_m(
         world.river.length_m,
         (start_seed % 10_000) as f32 / 10_000.0,
@@ -426,7 +463,7 @@ fn fly_unit(
         )?),
         false => None,
     };
-    let pilot = Pilot::new(config.pilot.clone(), seed);
+    let pilot = Pilot::new(config.pilot.at_iteration(k), seed);
     let has_agent = agent.is_some();
     let keep = match (has_agent, config.mode) {
         (false, _) | (true, Mode::Classic) => Keep::Labelled,

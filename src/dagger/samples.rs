@@ -111,3 +111,19 @@ impl StepHook for SampleKeeper {
         Ok(())
     }
 }
+
+/// How unsteady a pilot's labels are: the mean absolute change of its command between
+/// consecutive steps of one flight, deg/s per step (none without two consecutive samples).
+/// A smoother demonstration has a lower value.
+pub fn label_roughness(samples: &[DataSample]) -> Option<f32> {
+    let (sum, n) = samples
+        .windows(2)
+        .filter(|w| w[1].meta.step == w[0].meta.step + 1 && w[1].meta.map == w[0].meta.map)
+        .fold((0.0f64, 0usize), |(s, n), w| {
+            (
+                s + f64::from((w[1].meta.label_dps - w[0].meta.label_dps).abs()),
+                n + 1,
+            )
+        });
+    (n > 0).then(|| (sum / n as f64) as f32)
+}
