@@ -62,6 +62,11 @@ pub trait Controller {
     fn failure(&self) -> Option<String> {
         None
     }
+    /// Why it declared itself unable to go on (a teach and repeat that lost its route):
+    /// the flight then ends normally at that step, recorded with this reason.
+    fn gave_up(&self) -> Option<String> {
+        None
+    }
 }
 
 /// Flies a constant yaw rate whatever it sees: the paper's "no input" UAV, and a baseline.

@@ -77,6 +77,8 @@ pub struct Flown {
     pub finish_s: f64,
     /// The recording's file, when the flight had one of its own.
     pub recording: Option<PathBuf>,
+    /// Why the agent gave up, when it ended the flight so (`Controller::gave_up`).
+    pub gave_up: Option<String>,
 }
 
 /// Who watches the agent.
@@ -327,6 +329,7 @@ impl<'a> FlightRun<'a> {
         let mut metrics = MetricsBuilder::new(dt);
         let (mut explain_s, mut record_s) = (0.0, 0.0);
         let mut failed = None;
+        let mut gave_up = None;
         let started = Instant::now();
         loop {
             let next = episode.summary().steps;
@@ -368,14 +371,19 @@ impl<'a> FlightRun<'a> {
                 });
                 break;
             }
+            gave_up = episode.agent().and_then(|a| a.gave_up());
+            if gave_up.is_some() {
+                break;
+            }
         }
         let wall_s = started.elapsed().as_secs_f64();
         let summary = episode.summary().clone();
         drop(episode);
         let t = Instant::now();
-        if let (Some(sink), Some(err)) = (sink.as_mut(), failed.as_ref()) {
+        let stopped = failed.as_ref().map(|e| error_chain(e)).or(gave_up.clone());
+        if let (Some(sink), Some(why)) = (sink.as_mut(), stopped) {
             sink.recorder()
-                .stopped(summary.sim_time_s, summary.steps, &error_chain(err))?;
+                .stopped(summary.sim_time_s, summary.steps, &why)?;
         }
         let recording = sink.map(|s| s.finish(&summary)).transpose()?.flatten();
         if let Some(err) = failed {
@@ -389,6 +397,7 @@ impl<'a> FlightRun<'a> {
             record_s,
             finish_s: t.elapsed().as_secs_f64(),
             recording,
+            gave_up,
         })
     }
 }
