@@ -36,6 +36,18 @@ impl FailureCause {
         FailureCause::LeftRiver,
     ];
 
+    /// Its colour in charts and maps.
+    pub const fn colour(self) -> [u8; 3] {
+        match self {
+            FailureCause::Branch => [255, 60, 200],
+            FailureCause::Trunk => [150, 90, 40],
+            FailureCause::Canopy => [40, 200, 60],
+            FailureCause::Bush => [120, 220, 120],
+            FailureCause::Bank => [240, 200, 40],
+            FailureCause::LeftRiver => [80, 160, 255],
+        }
+    }
+
     /// Snake-case name.
     pub const fn name(self) -> &'static str {
         match self {
@@ -89,6 +101,26 @@ pub const TAGS: [&str; 8] = [
     NO_RIVER_IN_VIEW_TAG,
     IN_SHADOW_TAG,
 ];
+
+/// The colours of `TAGS` in every chart and map: the causes' own, then grey and dark blue
+/// for the circumstances.
+pub const TAG_COLOURS: [[u8; 3]; 8] = [
+    FailureCause::Branch.colour(),
+    FailureCause::Trunk.colour(),
+    FailureCause::Canopy.colour(),
+    FailureCause::Bush.colour(),
+    FailureCause::Bank.colour(),
+    FailureCause::LeftRiver.colour(),
+    [160, 160, 160],
+    [60, 60, 140],
+];
+
+/// The colour of a tag of `TAGS` (others: black).
+pub fn tag_colour(tag: &str) -> [u8; 3] {
+    TAGS.iter()
+        .position(|t| *t == tag)
+        .map_or([0, 0, 0], |i| TAG_COLOURS[i])
+}
 
 impl Failure {
     /// The failure's tags for hot-spot statistics: its cause, then `no_river_in_view` and

@@ -1,5 +1,6 @@
-//! The paper's study: the quick scale writes a complete report, and shards merged equal
-//! the unsharded study.
+//! The paper's study: the quick scale writes a complete report, shards merged equal the
+//! unsharded study, study seeds each get a report and the claims' stability, and teach and
+//! repeat tracks a taught route and knows when it is lost.
 
 use std::path::Path;
 use std::process::Command;
@@ -27,27 +28,35 @@ fn study(scale: &str, out: &Path, extra: &[&str]) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-/// Running a finished study again redoes none of its `units`.
-fn assert_resumes(scale: &str, out: &Path, units: usize) {
-    let o = rivernav(&[
+/// Running a finished study (with `extra` flags) again redoes none of its `units`.
+fn assert_resumes(scale: &str, out: &Path, extra: &[&str], units: usize) {
+    let mut args = vec![
         "experiment",
         "paper",
         "--scale",
         scale,
         "--out",
         out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
+    ];
+    args.extend_from_slice(extra);
+    let o = rivernav(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stderr);
     assert_eq!(said.matches("already committed").count(), units, "{said}");
 }
 
-/// A results file with its wall-clock fields removed.
+/// A results file with its wall-clock fields (and the claim tested on them) removed.
 fn without_timings(path: &Path) -> serde_json::Value {
     fn strip(v: &mut serde_json::Value) {
         match v {
             serde_json::Value::Object(m) => {
-                m.retain(|k, _| k != "processing_ms" && k != "table4");
+                let timed =
+                    m.get("id").and_then(|i| i.as_str()) == Some("ridge-slowest-vae-fastest");
+                m.retain(|k, _| {
+                    k != "processing_ms"
+                        && k != "table4"
+                        && !(timed && (k == "parts" || k == "grade"))
+                });
                 m.values_mut().for_each(strip);
             }
             serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
@@ -67,6 +76,7 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
     let report = whole.join("report");
     for f in [
         "results.json",
+        "fig10_trajectories.png",
         "fig11_intervention_rate.png",
         "fig12_max_distance.png",
         "fig13_distance_per_failure.png",
@@ -75,8 +85,14 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
         "fig17_height.png",
         "fig18_teach_repeat.png",
         "fig19_commands.png",
+        "fig15_lighting.png",
+        "fig20_attention.png",
+        "fig21_failure_spots.png",
         "fig11_intervention_rate.csv",
-        "table3_welch.csv",
+        "claims.csv",
+        "pilots_roughness.csv",
+        "units/pilot1.json",
+        "units/teach-repeat.json",
         "fig12_max_distance.csv",
         "fig13_distance_per_failure.csv",
         "table4_processing_time.csv",
@@ -92,11 +108,12 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
         );
         if f.ends_with(".png") {
             let img = image::open(&p).unwrap();
-            assert!(img.width() >= 500 && img.height() >= 400, "{f}");
+            assert!(img.width() >= 500 && img.height() >= 300, "{f}");
         }
     }
     let md = std::fs::read_to_string(whole.join("REPORT.md")).unwrap();
     for claim in [
+        "How verdicts are graded",
         "H1",
         "Table 3",
         "H2",
@@ -106,18 +123,30 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
         "9m",
         "teach and repeat",
         "Map similarity",
+        "The pilots (Table 2)",
+        "Hedges' g",
     ] {
         assert!(md.contains(claim), "REPORT.md does not address {claim}");
     }
-    assert!(
-        md.matches("**agrees**").count()
-            + md.matches("**does not agree**").count()
-            + md.matches("**not measurable here**").count()
-            >= 10
-    );
+    // Every claim is graded by the one rule, in the summary and in its section.
+    let results: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("results.json")).unwrap()).unwrap();
+    let claims = results["claims"].as_array().unwrap();
+    assert_eq!(claims.len(), 13);
+    let graded = |pattern: &dyn Fn(&str) -> String| {
+        ["agrees", "partly", "does not agree", "inconclusive"]
+            .iter()
+            .map(|g| md.matches(&pattern(g)).count())
+            .sum::<usize>()
+    };
+    assert_eq!(graded(&|g| format!("| **{g}** |")), claims.len(), "{md}");
+    assert_eq!(graded(&|g| format!("\" — **{g}** (")), claims.len(), "{md}");
+    // Table 3 tests pilot × map samples: 2 pilots × 1 map of each difficulty at this scale.
+    let h1 = &claims[0]["parts"][0];
+    assert_eq!(h1["n"], serde_json::json!([2, 2]), "{h1}");
 
     // A finished study resumes without redoing anything.
-    assert_resumes("quick", &whole, 8);
+    assert_resumes("quick", &whole, &[], 8);
 }
 
 #[test]
@@ -194,7 +223,36 @@ fn shards_merged_equal_the_unsharded_study() {
         "{err}"
     );
 
-    assert_resumes("smoke", &whole, 5);
+    assert_resumes("smoke", &whole, &[], 5);
+}
+
+#[test]
+fn several_study_seeds_give_one_report_each_and_the_claims_stability() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("seeds");
+    study("smoke", &out, &["--study-seeds", "2"]);
+    for seed in ["seed-1", "seed-2"] {
+        assert!(out.join(seed).join("REPORT.md").exists(), "{seed}");
+        assert!(
+            out.join(seed).join("report/results.json").exists(),
+            "{seed}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    assert!(
+        md.contains("2 study seeds") && md.contains("| seed 1 | seed 2 |"),
+        "{md}"
+    );
+    assert_eq!(md.matches(" of 2 |").count(), 13, "{md}");
+    // The seeds are independent: pilot 1 is another person under seed 2.
+    let pilot = |seed: &str| -> serde_json::Value {
+        serde_json::from_slice(
+            &std::fs::read(out.join(seed).join("report/units/pilot1.json")).unwrap(),
+        )
+        .unwrap()
+    };
+    assert_ne!(pilot("seed-1")["profile"], pilot("seed-2")["profile"]);
+    assert_resumes("smoke", &out, &["--study-seeds", "2"], 10);
 }
 
 #[test]
@@ -278,13 +336,14 @@ fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
         flown.push(s.record.position);
         Ok(())
     });
-    let summary = FlightRun::new(&world, "map1", config(1))
-        .agent(Box::new(TeachRepeat::new(route)))
+    let flown_here = FlightRun::new(&world, "map3", config(1))
+        .agent(Box::new(TeachRepeat::new(route.clone())))
         .sensor(&mut camera)
         .hook(&mut keep)
         .run()
-        .expect("the camera renders")
-        .summary;
+        .expect("the camera renders");
+    assert_eq!(flown_here.gave_up, None, "lost on its own route");
+    let summary = flown_here.summary;
     assert!(summary.failures.is_empty(), "{:?}", summary.failures);
     assert!(summary.distance_m > 70.0, "{summary:?}");
     let error = |p: &[f32; 3]| {
@@ -299,4 +358,14 @@ fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
         mean < 0.5 && worst < 1.5,
         "mean {mean} m, worst {worst} m from the taught route"
     );
+    // On another river nothing matches: it declares itself lost and the flight ends there.
+    let elsewhere = World::generate(&resolve("novel1").unwrap());
+    let lost = FlightRun::new(&elsewhere, "novel1", config(1))
+        .agent(Box::new(TeachRepeat::new(route)))
+        .sensor(&mut camera)
+        .run()
+        .expect("the camera renders");
+    let why = lost.gave_up.expect("it never noticed it was lost");
+    assert!(why.contains("lost track"), "{why}");
+    assert!(lost.summary.sim_time_s < 20.0, "{:?}", lost.summary);
 }

@@ -37,6 +37,10 @@ pub struct PaperArgs {
     /// Keep every flight as a recording (then `rivernav hotspots OUT`).
     #[arg(long)]
     record: bool,
+    /// Run the whole study this many times with independent seeds (pilots, starts,
+    /// training, test flights); the report then says per claim in how many it holds.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10))]
+    study_seeds: u32,
 }
 
 /// Flags of `experiment merge`.
@@ -81,9 +85,12 @@ pub fn run(c: &ExperimentCommand) -> anyhow::Result<()> {
 }
 
 fn paper(a: &PaperArgs) -> anyhow::Result<()> {
-    let scale = Scale::named(&a.scale).ok_or_else(|| {
-        anyhow::anyhow!("unknown --scale '{}': use quick, paper or smoke", a.scale)
-    })?;
+    let scale = Scale {
+        study_seeds: a.study_seeds,
+        ..Scale::named(&a.scale).ok_or_else(|| {
+            anyhow::anyhow!("unknown --scale '{}': use quick, paper or smoke", a.scale)
+        })?
+    };
     let shard = a
         .shard
         .as_deref()

@@ -8,5 +8,5 @@ mod teach_repeat;
 
 pub use baseline::{BaselineError, BaselineTrial, baseline_table, fly_baseline};
 pub use similarity::{FrameSimilarity, compare_maps};
-pub use stats::{MeanStd, Welch, mean_std, welch_t_test};
+pub use stats::{MeanStd, Welch, hedges_g, mean_std, pearson, poisson_interval, welch_t_test};
 pub use teach_repeat::{Keyframe, Route, TeachRepeat, teach};

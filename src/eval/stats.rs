@@ -1,7 +1,8 @@
-//! Summary statistics and Welch's t-test (the paper's Table 3, α = 0.10).
+//! Summary statistics, Welch's t-test (the paper's Table 3, α = 0.10), effect sizes,
+//! correlation and confidence intervals of counts.
 
 use serde::{Deserialize, Serialize};
-use statrs::distribution::{ContinuousCDF, StudentsT};
+use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
 
 /// Mean and sample standard deviation of some values.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -60,9 +61,80 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> Option<Welch> {
     Some(Welch { t, df, p })
 }
 
+/// Hedges' g of `a` against `b`: the difference of means over the pooled standard
+/// deviation, corrected for small samples (positive when `a`'s mean is larger); none when
+/// either has fewer than two values or both have no spread.
+pub fn hedges_g(a: &[f64], b: &[f64]) -> Option<f64> {
+    let (x, y) = (mean_std(a), mean_std(b));
+    if x.n < 2 || y.n < 2 {
+        return None;
+    }
+    let df = (x.n + y.n - 2) as f64;
+    let pooled =
+        (((x.n - 1) as f64 * x.std.powi(2) + (y.n - 1) as f64 * y.std.powi(2)) / df).sqrt();
+    if pooled <= 0.0 {
+        return None;
+    }
+    let correction = 1.0 - 3.0 / (4.0 * df - 1.0);
+    Some(correction * (x.mean - y.mean) / pooled)
+}
+
+/// Pearson's correlation of paired values; none with fewer than three pairs or no spread.
+pub fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
+    if x.len() != y.len() || x.len() < 3 {
+        return None;
+    }
+    let (mx, my) = (mean_std(x).mean, mean_std(y).mean);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx).powi(2);
+        syy += (b - my).powi(2);
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| sxy / (sxx * syy).sqrt())
+}
+
+/// The exact (Garwood) two-sided `confidence` interval of a Poisson mean from a count `k`.
+pub fn poisson_interval(k: u64, confidence: f64) -> (f64, f64) {
+    let alpha = 1.0 - confidence;
+    let quantile = |df: f64, p: f64| {
+        ChiSquared::new(df)
+            .map(|c| c.inverse_cdf(p))
+            .unwrap_or(f64::NAN)
+    };
+    let lo = match k {
+        0 => 0.0,
+        _ => 0.5 * quantile(2.0 * k as f64, alpha / 2.0),
+    };
+    (lo, 0.5 * quantile(2.0 * k as f64 + 2.0, 1.0 - alpha / 2.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Reference values computed once with numpy 2 (Hedges' g by its textbook formula,
+    /// `numpy.corrcoef`) and the published Garwood table (3 events: 0.818–7.754 at 90 %;
+    /// none: 0–3.00 = −ln 0.05).
+    #[test]
+    fn effect_size_correlation_and_count_interval_match_the_references() {
+        let g = hedges_g(
+            &[0.42, 0.38, 0.51, 0.29, 0.47],
+            &[0.21, 0.35, 0.18, 0.26, 0.30],
+        )
+        .unwrap();
+        assert!((g - 1.804_778).abs() < 1e-5, "{g}");
+        assert!(hedges_g(&[1.0, 1.0], &[1.0, 1.0]).is_none());
+        let r = pearson(&[1.0, 2.0, 3.0, 4.0], &[2.0, 4.1, 5.9, 8.2]).unwrap();
+        assert!((r - 0.998_992).abs() < 1e-5, "{r}");
+        let (lo, hi) = poisson_interval(3, 0.90);
+        assert!(
+            (lo - 0.817_691).abs() < 1e-5 && (hi - 7.753_657).abs() < 1e-5,
+            "{lo} {hi}"
+        );
+        let (lo, hi) = poisson_interval(0, 0.90);
+        assert!(lo == 0.0 && (hi - 2.995_732).abs() < 1e-5, "{hi}");
+    }
 
     /// Reference values from scipy 1.17.1, `scipy.stats.ttest_ind(a, b, equal_var=False)`,
     /// computed once: the first pair is Wikipedia's "Welch's t-test" example (A1, A2); the

@@ -3,15 +3,22 @@
 //! when done, so that a killed study resumes without redoing finished units and shards
 //! run on any batch scheduler merge into the same report.
 
+mod claims;
+mod pictures;
 mod plot;
 mod report;
 mod scale;
 mod shard;
 mod units;
 
-pub use plot::{Bars, Histogram, Panel, PlotError, controller_colour, grouped_bars, histograms};
+pub use claims::{ALPHA, Claim, Grade, Outcome, Part, RULE};
+pub use pictures::{Picture, overlay};
+pub use plot::{
+    Bars, Histogram, Panel, PlotError, Track, controller_colour, grouped_bars, histograms,
+    picture_grid, trajectories,
+};
 pub use report::{ReportError, write_report};
-pub use scale::Scale;
+pub use scale::{Scale, split_unit};
 pub use shard::{Shard, ShardError, shard_from_env};
 pub use units::{
     IterationResult, PilotResult, SimilarityResult, TeachRepeatResult, UnitContext, UnitResult,

@@ -1,5 +1,6 @@
 //! The report's figures, drawn with plotters into a bitmap and written as PNG: grouped
-//! bars with ±1 std error bars (several panels side by side) and histograms.
+//! bars with ±1 std error bars (several panels side by side), histograms, and paths
+//! over a river seen from above.
 
 use std::path::Path;
 
@@ -70,6 +71,19 @@ pub struct Histogram {
     pub colour: RGBColor,
     /// The values.
     pub values: Vec<f64>,
+}
+
+/// A path seen from above.
+#[derive(Debug, Clone)]
+pub struct Track {
+    /// Legend entry.
+    pub name: String,
+    /// Colour.
+    pub colour: RGBColor,
+    /// `[x, y]` points, m.
+    pub points: Vec<[f32; 2]>,
+    /// Drawn as separate dots (places) instead of a line (a path).
+    pub dots: bool,
 }
 
 /// The colour of each controller type in every figure.
@@ -277,6 +291,151 @@ pub fn histograms(
         root.present().map_err(|x| e(x.to_string()))?;
     }
     write_png(path, &buf, width, HEIGHT)
+}
+
+/// Draws `tracks` over the river between `banks` (left and right bank polylines, m) seen
+/// from above, at equal scale on both axes, into `path` (PNG).
+pub fn trajectories(
+    path: &Path,
+    title: &str,
+    banks: &[Vec<[f32; 2]>; 2],
+    tracks: &[Track],
+) -> Result<(), PlotError> {
+    register_font();
+    let e = err(path);
+    let all = banks
+        .iter()
+        .flatten()
+        .chain(tracks.iter().flat_map(|t| &t.points));
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for p in all {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if !(lo[0].is_finite() && lo[1].is_finite()) {
+        (lo, hi) = ([0.0; 2], [1.0; 2]);
+    }
+    // Equal scale on both axes: the canvas takes the area's shape.
+    let pad = 0.05 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1.0);
+    let (x0, x1) = (f64::from(lo[0] - pad), f64::from(hi[0] + pad));
+    let (y0, y1) = (f64::from(lo[1] - pad), f64::from(hi[1] + pad));
+    let width: u32 = 1100;
+    let plot_w = f64::from(width - 56 - 24);
+    let height = ((plot_w * (y1 - y0) / (x1 - x0)) as u32 + 36 + 36 + 24).clamp(400, 1100);
+    let mut buf = vec![255u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|x| e(x.to_string()))?;
+        let root = root
+            .titled(title, ("sans-serif", 20))
+            .map_err(|x| e(x.to_string()))?;
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|x| e(x.to_string()))?;
+        chart
+            .configure_mesh()
+            .max_light_lines(0)
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        let water = RGBColor(150, 190, 225);
+        let shore: Vec<(f64, f64)> = banks[0]
+            .iter()
+            .chain(banks[1].iter().rev())
+            .map(|p| (f64::from(p[0]), f64::from(p[1])))
+            .collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(shore, water.filled())))
+            .map_err(|x| e(x.to_string()))?;
+        for t in tracks {
+            let colour = t.colour;
+            let xy = t.points.iter().map(|p| (f64::from(p[0]), f64::from(p[1])));
+            if t.dots {
+                chart
+                    .draw_series(xy.map(|p| Circle::new(p, 4, colour.filled())))
+                    .map_err(|x| e(x.to_string()))?
+                    .label(t.name.clone())
+                    .legend(move |(x, y)| Circle::new((x + 7, y), 4, colour.filled()));
+                continue;
+            }
+            chart
+                .draw_series(LineSeries::new(xy, colour.stroke_width(2)))
+                .map_err(|x| e(x.to_string()))?
+                .label(t.name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 14, y)], colour.stroke_width(2))
+                });
+            if let Some(end) = t.points.last() {
+                chart
+                    .draw_series(std::iter::once(Cross::new(
+                        (f64::from(end[0]), f64::from(end[1])),
+                        6,
+                        colour.stroke_width(2),
+                    )))
+                    .map_err(|x| e(x.to_string()))?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|x| e(x.to_string()))?;
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    write_png(path, &buf, width, height)
+}
+
+/// Draws pictures in rows (each scaled to 320×240) with a caption under each and `title`
+/// above, into `path` (PNG).
+pub fn picture_grid(
+    path: &Path,
+    title: &str,
+    rows: &[Vec<(String, image::RgbImage)>],
+) -> Result<(), PlotError> {
+    register_font();
+    let e = err(path);
+    const CELL: (u32, u32) = (320, 240);
+    const CAPTION: u32 = 24;
+    const TOP: u32 = 36;
+    let cols = rows.iter().map(Vec::len).max().unwrap_or(1).max(1) as u32;
+    let width = (cols * (CELL.0 + 8) + 8).max(11 * title.len() as u32 + 40);
+    let height = TOP + rows.len().max(1) as u32 * (CELL.1 + CAPTION + 8);
+    let mut canvas = image::RgbImage::from_pixel(width, height, image::Rgb([255, 255, 255]));
+    for (r, row) in rows.iter().enumerate() {
+        for (c, (_, img)) in row.iter().enumerate() {
+            let cell = image::imageops::resize(img, CELL.0, CELL.1, image::imageops::Triangle);
+            let x = 8 + c as i64 * i64::from(CELL.0 + 8);
+            let y = i64::from(TOP) + r as i64 * i64::from(CELL.1 + CAPTION + 8);
+            image::imageops::overlay(&mut canvas, &cell, x, y);
+        }
+    }
+    let mut buf = canvas.into_raw();
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        let text = |size| ("sans-serif", size).into_font().color(&BLACK);
+        root.draw_text(title, &text(20), (8, 8))
+            .map_err(|x| e(x.to_string()))?;
+        for (r, row) in rows.iter().enumerate() {
+            for (c, (caption, _)) in row.iter().enumerate() {
+                let x = 8 + c as i32 * (CELL.0 + 8) as i32;
+                let y = (TOP + r as u32 * (CELL.1 + CAPTION + 8) + CELL.1 + 4) as i32;
+                root.draw_text(caption, &text(14), (x, y))
+                    .map_err(|x| e(x.to_string()))?;
+            }
+        }
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    write_png(path, &buf, width, height)
 }
 
 /// A white drawing area of `width × HEIGHT` over `buf`, under `title`.

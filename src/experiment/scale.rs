@@ -32,6 +32,25 @@ pub struct Scale {
     pub eval_steps: usize,
     /// Fig. 17: flight heights, m.
     pub heights_m: Vec<f32>,
+    /// Fig. 16, 17: flights per light and per height, each from its own seed.
+    #[serde(default = "one")]
+    pub condition_flights: usize,
+    /// Each DAgger iteration starts from fresh random places, the same for every pilot of
+    /// a study seed (common random numbers); else each pilot flies its own fixed stretch.
+    #[serde(default)]
+    pub fresh_starts: bool,
+    /// Independent repetitions of the whole study (pilot jitter, starts, training
+    /// initialisation and test seeds all change with the study seed).
+    #[serde(default = "one_u32")]
+    pub study_seeds: u32,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn one_u32() -> u32 {
+    1
 }
 
 impl Scale {
@@ -61,6 +80,9 @@ impl Scale {
             random_starts: 1,
             eval_steps: 30,
             heights_m: vec![5.0, 9.0],
+            condition_flights: 1,
+            fresh_starts: true,
+            study_seeds: 1,
         }
     }
 
@@ -80,24 +102,32 @@ impl Scale {
             random_starts: 1,
             eval_steps: 80,
             heights_m: vec![3.0, 5.0, 7.0, 9.0],
+            condition_flights: 2,
+            fresh_starts: true,
+            study_seeds: 1,
         }
     }
 
-    /// The paper's protocol: 15 pilots, the six training maps, 3 iterations, 5 trials.
+    /// The paper's protocol: 15 pilots, the six training maps flown whole (≈ 1,250 steps)
+    /// from fresh starts, 3 iterations, 5 trials, and test flights the length of the test
+    /// map (no ceiling), 5 per condition.
     pub fn paper() -> Self {
         Self {
             name: "paper".into(),
             pilots_per_group: 5,
             maps: TRAINING_MAPS.map(String::from).to_vec(),
             iterations: 3,
-            steps_per_flight: 400,
+            steps_per_flight: 1250,
             camera_size: [320, 240],
             test_map: "novel1".into(),
             trials: 5,
-            trial_steps: 1200,
-            random_starts: 3,
-            eval_steps: 400,
+            trial_steps: 1250,
+            random_starts: 5,
+            eval_steps: 1250,
             heights_m: vec![3.0, 5.0, 7.0, 9.0],
+            condition_flights: 5,
+            fresh_starts: true,
+            study_seeds: 1,
         }
     }
 
@@ -109,12 +139,44 @@ impl Scale {
     }
 
     /// The study's independent units, in order: one per pilot, then the teach-and-repeat
-    /// baseline and the map similarity.
+    /// baseline and the map similarity; with several study seeds, each is `seedS/UNIT`.
     pub fn units(&self) -> Vec<String> {
-        self.pilots()
+        let one: Vec<String> = self
+            .pilots()
             .iter()
             .map(|p| format!("pilot{p}"))
             .chain(["teach-repeat".to_string(), "similarity".to_string()])
-            .collect()
+            .collect();
+        match self.study_seeds {
+            0 | 1 => one,
+            n => (1..=n)
+                .flat_map(|s| one.iter().map(move |u| format!("seed{s}/{u}")))
+                .collect(),
+        }
+    }
+}
+
+/// A unit's name split into its study seed (1 without a `seedS/` prefix) and the unit.
+pub fn split_unit(name: &str) -> (u32, &str) {
+    name.strip_prefix("seed")
+        .and_then(|rest| rest.split_once('/'))
+        .and_then(|(s, unit)| Some((s.parse().ok()?, unit)))
+        .unwrap_or((1, name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn several_study_seeds_repeat_every_unit_under_its_seed() {
+        let mut s = Scale::smoke();
+        assert_eq!(s.units().len(), 5);
+        s.study_seeds = 3;
+        let units = s.units();
+        assert_eq!(units.len(), 15);
+        assert_eq!(units[5], "seed2/pilot1");
+        assert_eq!(split_unit(&units[5]), (2, "pilot1"));
+        assert_eq!(split_unit("teach-repeat"), (1, "teach-repeat"));
     }
 }

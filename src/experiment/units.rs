@@ -9,13 +9,17 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::Scale;
+use super::pictures::{Picture, overlay};
+use super::scale::split_unit;
 use crate::camera::Camera;
 use crate::dagger::{
-    self, DaggerConfig, DaggerError, Learner, Mode, RunOptions, TrainingBudget, weights_dir,
+    self, DaggerConfig, DaggerError, DataSample, Learner, Mode, RunOptions, Starts, TrainingBudget,
+    dataset_dir, read_all, weights_dir,
 };
-use crate::episode::{EpisodeConfig, FlightMetrics, OnFailure, Start, combine};
+use crate::episode::{EpisodeConfig, Event, FlightMetrics, OnFailure, Start, combine, spawn_state};
 use crate::eval::{FrameSimilarity, TeachRepeat, compare_maps, teach};
 use crate::flight::FlightParams;
+use crate::observation::Observation;
 use crate::pilot::{Level, Pilot, PilotProfile};
 use crate::policy::{Controller, ControllerKind};
 use crate::runner::{EachStep, FlightRun, HookError, RecordInto, StepView};
@@ -28,10 +32,16 @@ pub struct IterationResult {
     pub iteration: u32,
     /// Metrics per difficulty (`easy`, `medium`, `hard`).
     pub by_difficulty: BTreeMap<String, FlightMetrics>,
+    /// Metrics per map (the pilot × map samples of Table 3).
+    #[serde(default)]
+    pub by_map: BTreeMap<String, FlightMetrics>,
     /// All maps.
     pub combined: FlightMetrics,
     /// Samples in the aggregate after it.
     pub total_samples: usize,
+    /// How unsteady the pilot's labels were, deg/s per step (`dagger::label_roughness`).
+    #[serde(default)]
+    pub label_roughness_dps: Option<f32>,
 }
 
 /// What a pilot unit measured.
@@ -41,39 +51,99 @@ pub struct PilotResult {
     pub pilot: u32,
     /// Its level.
     pub level: Level,
+    /// The study seed (1…) the unit ran under.
+    #[serde(default = "first_seed")]
+    pub study_seed: u32,
+    /// The simulated person: sight, strategy, skills, fatigue.
+    pub profile: PilotProfile,
     /// The controller its group trained.
     pub controller: ControllerKind,
+    /// How much each retraining did.
+    #[serde(default)]
+    pub budget: TrainingBudget,
     /// The training study (Fig. 11, Table 3).
     pub iterations: Vec<IterationResult>,
     /// Fig. 12: distance before the first crash, per trial from the test map's start, m.
     pub trials_m: Vec<f32>,
+    /// Fig. 12: the first trial's path on the test map, every fifth step, `[x, y]` m (Fig. 10).
+    pub trial_path: Vec<[f32; 2]>,
     /// Fig. 13: flights from random starts, the pilot watching (takeovers are failures).
-    pub random_starts: FlightMetrics,
+    pub random_starts: Vec<FlightMetrics>,
     /// Table 4: mean processing time per frame over the test flights, ms.
     pub processing_ms: Option<f32>,
-    /// Fig. 16: the test map under each light, the pilot watching.
-    pub lights: Vec<(String, FlightMetrics)>,
-    /// Fig. 17: the test map at each height, leaving the river counted as a failure.
-    pub heights: Vec<(f32, FlightMetrics)>,
-    /// Fig. 18: distance before the first crash on the first training map from its start, m.
+    /// Fig. 16: the test map under each light, the pilot watching: one entry per flight.
+    pub lights: Vec<(String, Vec<FlightMetrics>)>,
+    /// Fig. 17: the test map at each height, leaving the river counted as a failure: one
+    /// entry per flight.
+    pub heights: Vec<(f32, Vec<FlightMetrics>)>,
+    /// Fig. 18: distance before the first crash on the teach-and-repeat map (`TEACH_MAP`)
+    /// from its start, m.
     pub training_map_m: f32,
     /// Fig. 19: `(pilot, model)` commands over the random-start flights, deg/s.
     pub commands: Vec<[f32; 2]>,
     /// The test map's river length, m.
     pub test_map_length_m: f32,
+    /// Fig. 21: where the test flights on the test map failed (crashes and takeovers).
+    pub test_failures: Vec<FailureSpot>,
+    /// Fig. 20: the attention of this pilot's controller and of the other network trained
+    /// on the same data (the first VAE pilot of a study only).
+    pub attention: Option<AttentionPair>,
+}
+
+/// Where a test flight failed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailureSpot {
+    /// The flight (`trial0`, `random2`, `light-dark-0`, …).
+    pub flight: String,
+    /// Position, m.
+    pub xy: [f32; 2],
+    /// Progress along the river, m.
+    pub progress_m: f32,
+    /// Causes (`hard_hit`, `branch`, `in_shadow`, …) or `takeover`.
+    pub tags: Vec<String>,
+}
+
+/// Fig. 20: where two networks trained from the same pilot's data look.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AttentionPair {
+    /// Per place on the test map: the VAE controller's attention over the frame, then the
+    /// ResNet-8's.
+    pub places: Vec<[Picture; 2]>,
+    /// Their commands there, deg/s (vae, e2e).
+    pub commands_dps: Vec<[f32; 2]>,
+}
+
+fn first_seed() -> u32 {
+    1
 }
 
 /// What the teach-and-repeat unit measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TeachRepeatResult {
+    /// The map it was taught on.
+    #[serde(default)]
+    pub taught_on: String,
+    /// Its river's length, m.
+    #[serde(default)]
+    pub taught_map_length_m: f32,
     /// Keyframes taught.
     pub keyframes: usize,
-    /// Distance before the first crash repeating on the taught map, m.
+    /// The route's match threshold (normalised cross-correlation).
+    #[serde(default)]
+    pub match_threshold: f32,
+    /// Distance before the first crash (or losing track) repeating on the taught map, m.
     pub training_map_m: f32,
+    /// Why it stopped there, if it lost track.
+    #[serde(default)]
+    pub training_map_lost: Option<String>,
     /// Mean distance of the repeated path from the taught one, m.
     pub route_error_m: f32,
-    /// Distance before the first crash repeating the same route on the test map, m.
+    /// Distance before the first crash (or losing track) repeating the same route on the
+    /// test map, m.
     pub test_map_m: f32,
+    /// Why it stopped there, if it lost track.
+    #[serde(default)]
+    pub test_map_lost: Option<String>,
 }
 
 /// What the similarity unit measured.
@@ -83,6 +153,9 @@ pub struct SimilarityResult {
     pub train_vs_test: Vec<FrameSimilarity>,
     /// The first training map against the second (a reference for "alike").
     pub train_vs_train: Vec<FrameSimilarity>,
+    /// Fig. 15: the test map from one place under each light (dark, normal, bright).
+    #[serde(default)]
+    pub lights: Vec<Picture>,
 }
 
 /// A unit's result, as `units/NAME/result.json` holds it.
@@ -90,7 +163,7 @@ pub struct SimilarityResult {
 #[serde(tag = "unit", rename_all = "snake_case")]
 pub enum UnitResult {
     /// A pilot's training and tests.
-    Pilot(PilotResult),
+    Pilot(Box<PilotResult>),
     /// The teach-and-repeat baseline.
     TeachRepeat(TeachRepeatResult),
     /// Map similarity.
@@ -122,24 +195,34 @@ pub struct UnitContext<'a> {
     pub on_step: &'a mut (dyn FnMut() + Send),
 }
 
-/// Runs unit `name`.
+/// Runs unit `name` (`UNIT` or `seedS/UNIT`).
 pub fn run_unit(name: &str, cx: &mut UnitContext<'_>) -> Result<UnitResult, DaggerError> {
+    let (study_seed, name) = split_unit(name);
     match name {
-        "teach-repeat" => teach_repeat_unit(cx).map(UnitResult::TeachRepeat),
+        "teach-repeat" => teach_repeat_unit(study_seed, cx).map(UnitResult::TeachRepeat),
         "similarity" => similarity_unit(cx).map(UnitResult::Similarity),
         _ => {
             let n = name
                 .strip_prefix("pilot")
                 .and_then(|n| n.parse().ok())
                 .ok_or_else(|| DaggerError::Config(format!("unknown study unit '{name}'")))?;
-            pilot_unit(n, cx).map(UnitResult::Pilot)
+            pilot_unit(n, study_seed, cx).map(|p| UnitResult::Pilot(Box::new(p)))
         }
     }
 }
 
-fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerError> {
+/// Seeds of a study seed's flights: seed 1 keeps the numbers of a one-seed study.
+fn seeded(study_seed: u32, seed: u64) -> u64 {
+    seed + 10_000 * u64::from(study_seed.saturating_sub(1))
+}
+
+fn pilot_unit(
+    n: u32,
+    study_seed: u32,
+    cx: &mut UnitContext<'_>,
+) -> Result<PilotResult, DaggerError> {
     let scale = cx.scale;
-    let profile = PilotProfile::table2(n)
+    let profile = PilotProfile::table2_drawn(n, u64::from(study_seed.saturating_sub(1)))
         .ok_or_else(|| DaggerError::Config(format!("no Table 2 pilot {n}")))?;
     let controller = group_controller(n);
     let learner = Learner::new(controller, cx.encoder, None)?;
@@ -150,12 +233,18 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         mode: Mode::Intervention,
         maps: scale.maps.clone(),
         steps_per_flight: scale.steps_per_flight,
-        seed: u64::from(n),
+        seed: seeded(study_seed, u64::from(n)),
         camera_size: scale.camera_size,
         budget: TrainingBudget::default(),
         encoder_sha256: None,
         trainer: None,
         person: false,
+        starts: match scale.fresh_starts {
+            true => Starts::Fresh {
+                seed: seeded(study_seed, 7),
+            },
+            false => Starts::SameStretch,
+        },
     };
     let dagger_dir = cx.dir.join("dagger");
     let on_step = &mut *cx.on_step;
@@ -186,8 +275,10 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
             Ok(IterationResult {
                 iteration: r.iteration,
                 by_difficulty: by.into_iter().map(|(d, v)| (d, combine(&v))).collect(),
+                by_map: r.maps.iter().cloned().collect(),
                 combined: r.combined.clone(),
                 total_samples: r.total_samples,
+                label_roughness_dps: r.label_roughness_dps,
             })
         })
         .collect::<Result<Vec<_>, DaggerError>>()?;
@@ -216,17 +307,29 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
         on_failure: OnFailure::Respawn,
         ..alone(seed, steps)
     };
+    let seed = |s: u64| seeded(study_seed, s);
+    let mut test_failures = Vec::new();
     let mut trials_m = Vec::new();
+    let mut trial_path = Vec::new();
     for t in 0..scale.trials {
         let f = tester.fly(
             &test,
             &scale.test_map,
-            alone(t as u64, scale.trial_steps),
+            alone(seed(t as u64), scale.trial_steps),
             agent()?,
             None,
             &format!("trial{t}"),
         )?;
         trials_m.push(f.metrics.distance_before_first_failure_m);
+        test_failures.extend(f.failures);
+        if t == 0 {
+            trial_path = f
+                .positions
+                .iter()
+                .step_by(5)
+                .map(|p| [p[0], p[1]])
+                .collect();
+        }
     }
     // The pilot watches the test flights below (takeovers count as failures).
     let mut watched_flight = |world: &World, cfg: EpisodeConfig, id: &str| {
@@ -236,10 +339,11 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
     let mut random = Vec::new();
     let mut commands = Vec::new();
     for r in 0..scale.random_starts {
-        let cfg = watched(100 + r as u64, Start::Random, scale.eval_steps);
+        let cfg = watched(seed(100 + r as u64), Start::Random, scale.eval_steps);
         let f = watched_flight(&test, cfg, &format!("random{r}"))?;
         random.push(f.metrics);
         commands.extend(f.commands);
+        test_failures.extend(f.failures);
     }
     let mut lights = Vec::new();
     for light in [Light::Dark, Light::Normal, Light::Bright] {
@@ -248,44 +352,141 @@ fn pilot_unit(n: u32, cx: &mut UnitContext<'_>) -> Result<PilotResult, DaggerErr
             ..test_spec.clone()
         });
         let name = format!("{light:?}").to_lowercase();
-        let cfg = watched(200, Start::RiverStart, scale.eval_steps);
-        let f = watched_flight(&world, cfg, &format!("light-{name}"))?;
-        lights.push((name, f.metrics));
+        let mut flights = Vec::new();
+        for c in 0..scale.condition_flights {
+            let cfg = watched(seed(200 + c as u64), Start::RiverStart, scale.eval_steps);
+            let f = watched_flight(&world, cfg, &format!("light-{name}-{c}"))?;
+            flights.push(f.metrics);
+            test_failures.extend(f.failures);
+        }
+        lights.push((name, flights));
     }
     let mut heights = Vec::new();
     for &h in &scale.heights_m {
-        let mut cfg = watched(300, Start::RiverStart, scale.eval_steps);
-        cfg.flight.height_m = h;
-        cfg.rules.leave_river_fails = true;
-        heights.push((
-            h,
-            watched_flight(&test, cfg, &format!("height-{h}"))?.metrics,
-        ));
+        let mut flights = Vec::new();
+        for c in 0..scale.condition_flights {
+            let mut cfg = watched(seed(300 + c as u64), Start::RiverStart, scale.eval_steps);
+            cfg.flight.height_m = h;
+            cfg.rules.leave_river_fails = true;
+            let f = watched_flight(&test, cfg, &format!("height-{h}-{c}"))?;
+            flights.push(f.metrics);
+            test_failures.extend(f.failures);
+        }
+        heights.push((h, flights));
     }
-    let train_spec = resolve(&scale.maps[0])?;
     let on_training = tester.fly(
-        &World::generate(&train_spec),
-        &scale.maps[0],
-        alone(0, scale.trial_steps),
+        &World::generate(&resolve(TEACH_MAP)?),
+        TEACH_MAP,
+        alone(seed(0), scale.trial_steps),
         agent()?,
         None,
         "training-map",
     )?;
     let processing_ms = (!tester.processing.is_empty())
         .then(|| tester.processing.iter().sum::<f32>() / tester.processing.len() as f32);
+    let first_vae = scale
+        .pilots()
+        .into_iter()
+        .find(|&p| group_controller(p) == ControllerKind::Vae);
+    let attention = match first_vae == Some(n) {
+        true => Some(attention_pair(
+            &config,
+            &dagger_dir,
+            cx.encoder,
+            &weights,
+            &test,
+            tester.camera,
+        )?),
+        false => None,
+    };
     Ok(PilotResult {
         pilot: n,
         level: profile.level,
+        study_seed,
+        profile,
         controller,
+        budget: config.budget.clone(),
         iterations,
         trials_m,
-        random_starts: combine(&random),
+        trial_path,
+        random_starts: random,
         processing_ms,
         lights,
         heights,
         training_map_m: on_training.metrics.distance_before_first_failure_m,
         commands,
         test_map_length_m: test.river.length_m,
+        test_failures,
+        attention,
+    })
+}
+
+/// Fig. 20: trains a ResNet-8 on the aggregate that `config`'s run (a VAE pilot's, in
+/// `dagger_dir`) ended with, with the same budget, and shows where each network looks at
+/// three places of the test map.
+fn attention_pair(
+    config: &DaggerConfig,
+    dagger_dir: &Path,
+    encoder: &Path,
+    vae_weights: &Path,
+    test: &World,
+    camera: &mut Camera,
+) -> Result<AttentionPair, DaggerError> {
+    let aggregate: Vec<Vec<DataSample>> =
+        read_all(&dataset_dir(dagger_dir), config.iterations, &config.maps)?
+            .into_iter()
+            .map(|c| c.samples)
+            .collect();
+    let mut e2e = Learner::new(ControllerKind::E2e, encoder, None)?;
+    let e2e_dir = dagger_dir.join("fig20-e2e");
+    let e2e_weights = e2e.weights_in(&e2e_dir);
+    if !e2e_weights.exists() {
+        e2e.train(
+            &aggregate,
+            None,
+            &e2e_weights,
+            &config.budget,
+            config.seed,
+            format!(
+                "Fig. 20: a ResNet-8 trained on {}'s VAE aggregate",
+                config.pilot.name
+            ),
+            &mut |_| {},
+        )?;
+    }
+    let vae = Learner::new(ControllerKind::Vae, encoder, None)?;
+    let mut nets = [
+        vae.controller(vae_weights)?.controller,
+        e2e.controller(&e2e_dir)?.controller,
+    ];
+    let flight = FlightParams::default();
+    let mut places = Vec::new();
+    let mut commands_dps = Vec::new();
+    for share in [0.3, 0.5, 0.7] {
+        let s_m = share * test.river.length_m;
+        let frame = camera.render(test, &spawn_state(test, s_m, &flight))?;
+        let obs = Observation {
+            t_s: 0.0,
+            frame: Some(&frame),
+        };
+        let look = |net: &mut Box<dyn Controller>| -> Result<(Picture, f32), DaggerError> {
+            net.reset();
+            let command = net.command(&obs);
+            let seen = match net.explain().and_then(|e| e.attention) {
+                Some(heat) => overlay(&frame, &heat),
+                None => frame.clone(),
+            };
+            let caption = format!("{} at {s_m:.0} m: {command:+.1} deg/s", net.name());
+            Ok((Picture::of(caption, &seen)?, command))
+        };
+        let (a, ca) = look(&mut nets[0])?;
+        let (b, cb) = look(&mut nets[1])?;
+        places.push([a, b]);
+        commands_dps.push([ca, cb]);
+    }
+    Ok(AttentionPair {
+        places,
+        commands_dps,
     })
 }
 
@@ -296,6 +497,10 @@ struct TestFlight {
     commands: Vec<[f32; 2]>,
     /// The UAV's position at each step.
     positions: Vec<[f32; 3]>,
+    /// Why the agent gave up, if it did.
+    gave_up: Option<String>,
+    /// Where it failed.
+    failures: Vec<FailureSpot>,
 }
 
 /// Flies evaluation flights, optionally keeping each as a recording.
@@ -329,11 +534,28 @@ impl Tester<'_> {
         };
         let mut commands = Vec::new();
         let mut positions = Vec::new();
+        let mut failures = Vec::new();
         let processing = &mut self.processing;
         let on_step = &mut self.on_step;
         let mut keep = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
             let r = s.record;
             positions.push(r.position);
+            for e in &r.events {
+                let (xy, tags) = match e {
+                    Event::Failure(f) => (
+                        [f.position.x, f.position.y],
+                        f.tags().iter().map(|t| t.to_string()).collect(),
+                    ),
+                    Event::Takeover => ([r.position[0], r.position[1]], vec!["takeover".into()]),
+                    _ => continue,
+                };
+                failures.push(FailureSpot {
+                    flight: id.to_string(),
+                    xy,
+                    progress_m: r.progress_m,
+                    tags,
+                });
+            }
             processing.extend(s.agent.and_then(|a| a.processing_ms()));
             if let (Some(p), Some(a)) = (r.pilot_dps, r.agent_dps) {
                 commands.push([p, a]);
@@ -356,26 +578,39 @@ impl Tester<'_> {
             metrics: flown.metrics,
             commands,
             positions,
+            gave_up: flown.gave_up,
+            failures,
         })
     }
 }
 
-fn teach_repeat_unit(cx: &mut UnitContext<'_>) -> Result<TeachRepeatResult, DaggerError> {
+/// The map the teach-and-repeat baseline is taught on (the paper's: map3, 263 m).
+pub const TEACH_MAP: &str = "map3";
+
+fn teach_repeat_unit(
+    study_seed: u32,
+    cx: &mut UnitContext<'_>,
+) -> Result<TeachRepeatResult, DaggerError> {
     let scale = cx.scale;
     let flight = FlightParams::default();
     let dt = flight.control_dt_s;
-    let config = |seed| EpisodeConfig {
-        seed,
-        start: Start::RiverStart,
-        max_time_s: Some(scale.trial_steps as f32 * dt - dt / 2.0),
-        measure_clearance: false,
-        ..EpisodeConfig::default()
+    let taught = World::generate(&resolve(TEACH_MAP)?);
+    let test = World::generate(&resolve(&scale.test_map)?);
+    // Every flight may cover its whole river (and a tenth more), whatever the scale.
+    let config = |seed, world: &World| {
+        let whole = world.river.length_m * 1.1 / flight.speed_mps;
+        EpisodeConfig {
+            seed: seeded(study_seed, seed),
+            start: Start::RiverStart,
+            max_time_s: Some(whole.max(scale.trial_steps as f32 * dt) - dt / 2.0),
+            measure_clearance: false,
+            ..EpisodeConfig::default()
+        }
     };
-    let taught = World::generate(&resolve(&scale.maps[0])?);
     let hfov = cx.camera.params().hfov_deg;
     let route = teach(
         &taught,
-        config(0),
+        config(0, &taught),
         PilotProfile::expert(),
         &mut *cx.camera,
         hfov,
@@ -392,17 +627,16 @@ fn teach_repeat_unit(cx: &mut UnitContext<'_>) -> Result<TeachRepeatResult, Dagg
     let repeater = || Box::new(TeachRepeat::new(route.clone()));
     let on_taught = tester.fly(
         &taught,
-        &scale.maps[0],
-        config(1),
+        TEACH_MAP,
+        config(1, &taught),
         repeater(),
         None,
         "repeat-training-map",
     )?;
-    let test = World::generate(&resolve(&scale.test_map)?);
     let on_test = tester.fly(
         &test,
         &scale.test_map,
-        config(1),
+        config(1, &test),
         repeater(),
         None,
         "repeat-test-map",
@@ -415,10 +649,15 @@ fn teach_repeat_unit(cx: &mut UnitContext<'_>) -> Result<TeachRepeatResult, Dagg
     };
     let route_error_m = positions.iter().map(error).sum::<f32>() / positions.len().max(1) as f32;
     Ok(TeachRepeatResult {
+        taught_on: TEACH_MAP.into(),
+        taught_map_length_m: taught.river.length_m,
         keyframes,
+        match_threshold: route.match_threshold,
         training_map_m: on_taught.metrics.distance_before_first_failure_m,
+        training_map_lost: on_taught.gave_up,
         route_error_m,
         test_map_m: on_test.metrics.distance_before_first_failure_m,
+        test_map_lost: on_test.gave_up,
     })
 }
 
@@ -428,9 +667,24 @@ fn similarity_unit(cx: &mut UnitContext<'_>) -> Result<SimilarityResult, DaggerE
     let at = [0.2, 0.4, 0.6, 0.8];
     let a = World::generate(&resolve(&scale.maps[0])?);
     let b = World::generate(&resolve(scale.maps.get(1).unwrap_or(&scale.maps[0]))?);
-    let test = World::generate(&resolve(&scale.test_map)?);
+    let test_spec = resolve(&scale.test_map)?;
+    let test = World::generate(&test_spec);
+    let mut lights = Vec::new();
+    for light in [Light::Dark, Light::Normal, Light::Bright] {
+        let world = World::generate(&crate::world::MapSpec {
+            light,
+            ..test_spec.clone()
+        });
+        let s_m = 0.4 * world.river.length_m;
+        let frame = cx
+            .camera
+            .render(&world, &spawn_state(&world, s_m, &flight))?;
+        let caption = format!("{} {light:?}, {s_m:.0} m", scale.test_map).to_lowercase();
+        lights.push(Picture::of(caption, &frame)?);
+    }
     Ok(SimilarityResult {
         train_vs_test: compare_maps(cx.camera, &a, &test, &at, &flight)?,
         train_vs_train: compare_maps(cx.camera, &a, &b, &at, &flight)?,
+        lights,
     })
 }

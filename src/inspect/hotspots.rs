@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use super::read::{ReadError, Recording};
 use crate::errors::error_chain;
-use crate::failure::{Failure, FailureCause, TAGS};
+use crate::failure::{Failure, TAG_COLOURS, TAGS};
 use crate::record::{RecordError, map_xy, schema};
 use crate::world::World;
 
@@ -431,7 +431,7 @@ impl HotspotReport {
             .with_radii([0.8])
             // Unlabelled: every failure lies in a hot-spot, whose label names who failed
             // and why (a label of their own stood on top of it).
-            .with_colors(here.iter().map(|f| cause_colour(f.failure.cause)))
+            .with_colors(here.iter().map(|f| f.failure.cause.colour()))
             .with_draw_order(20.0),
         )?;
         let spots: Vec<(usize, &Hotspot)> = self
@@ -602,31 +602,6 @@ fn top_tags(tags: &BTreeMap<String, usize>) -> String {
         .join(", ")
 }
 
-/// A colour per cause for the failure markers.
-/// The colours of `TAGS` in the charts: the causes' own, then grey and dark blue for the
-/// circumstances.
-const TAG_COLOURS: [[u8; 3]; 8] = [
-    cause_colour(FailureCause::Branch),
-    cause_colour(FailureCause::Trunk),
-    cause_colour(FailureCause::Canopy),
-    cause_colour(FailureCause::Bush),
-    cause_colour(FailureCause::Bank),
-    cause_colour(FailureCause::LeftRiver),
-    [160, 160, 160],
-    [60, 60, 140],
-];
-
-const fn cause_colour(cause: FailureCause) -> [u8; 3] {
-    match cause {
-        FailureCause::Branch => [255, 60, 200],
-        FailureCause::Trunk => [150, 90, 40],
-        FailureCause::Canopy => [40, 200, 60],
-        FailureCause::Bush => [120, 220, 120],
-        FailureCause::Bank => [240, 200, 40],
-        FailureCause::LeftRiver => [80, 160, 255],
-    }
-}
-
 /// The top-down JPEG `jpeg` with the heat map `heat` (RGBA, `size` cells covering the same
 /// area) blended in, as JPEG; none if the JPEG cannot be read.
 fn paint_heat(jpeg: &[u8], heat: &[u8], size: [u32; 2]) -> Option<Vec<u8>> {
@@ -698,6 +673,7 @@ fn heat_image(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::failure::FailureCause;
     use nalgebra::Vector3;
 
     fn found(map: &str, x: f32, y: f32, cause: FailureCause) -> FoundFailure {

@@ -158,7 +158,7 @@ pub fn heatmap_png(h: &Heatmap) -> Result<Vec<u8>, RecordError> {
         .iter()
         .flat_map(|&v| {
             let v = v.clamp(0.0, 1.0);
-            let [r, g, b] = ramp(v);
+            let [r, g, b] = heat_colour(v);
             [r, g, b, (v.sqrt() * 255.0) as u8]
         })
         .collect();
@@ -172,8 +172,8 @@ pub fn heatmap_png(h: &Heatmap) -> Result<Vec<u8>, RecordError> {
     Ok(out)
 }
 
-/// Blue → green → yellow → red.
-fn ramp(v: f32) -> [u8; 3] {
+/// The colour of a heat value in [0, 1]: blue → green → yellow → red.
+pub fn heat_colour(v: f32) -> [u8; 3] {
     let stops = [
         [0.1, 0.2, 0.9],
         [0.1, 0.8, 0.3],

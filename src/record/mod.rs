@@ -16,7 +16,7 @@ pub use blueprint::{compare_blueprint, flight_blueprint, hotspots_blueprint, rep
 pub use compare::{log_summary_table, summary_table};
 pub use flight::FlightRecorder;
 pub use flight_file::{FlightFile, FlightFileSpec};
-pub use images::{ImageWriter, heatmap_png, jpeg};
+pub use images::{ImageWriter, heat_colour, heatmap_png, jpeg};
 pub use map::{log_map, map_xy};
 pub use replay::ReplayRecorder;
 
