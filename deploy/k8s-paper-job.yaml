@@ -7,8 +7,8 @@
 #   kubectl wait --for=condition=complete job/rivernav-paper --timeout=4h
 #   rivernav experiment merge /runs/shard-* --out /runs/paper   # e.g. in a one-off pod
 #
-# The image must hold the rivernav binary, its assets/ and Mesa's Vulkan driver
-# (Debian: mesa-vulkan-drivers); `rivernav:latest` is a placeholder for yours.
+# The image is deploy/Containerfile's (the headless binary, which carries its weights, and
+# Mesa's Vulkan driver); `rivernav:latest` is the tag that file's build command gives it.
 apiVersion: batch/v1
 kind: Job
 metadata:

@@ -7,8 +7,10 @@
 #
 # Each task reads its index from SLURM_ARRAY_TASK_ID and the count from
 # SLURM_ARRAY_TASK_COUNT (`--shard auto`), writes runs/shard-<index>, and resumes there if
-# it is requeued. The rivernav binary and assets/ must be on every node (a shared file
-# system, or a container image).
+# it is requeued. RIVERNAV_SCALE (default paper) and RIVERNAV_STUDY_SEEDS (default 1) set
+# the study; with 3 study seeds there are 51 units (--array=0-50). The rivernav binary
+# must be on every node's PATH (a shared file system, or the image of deploy/Containerfile).
+# deploy/slurm-local-test.sh runs this on a one-node cluster.
 #SBATCH --job-name=rivernav-paper
 #SBATCH --cpus-per-task=2
 #SBATCH --mem=8G
@@ -17,5 +19,6 @@
 set -euo pipefail
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 mkdir -p runs
-exec rivernav experiment paper --scale paper --shard auto \
+exec rivernav experiment paper --scale "${RIVERNAV_SCALE:-paper}" \
+  --study-seeds "${RIVERNAV_STUDY_SEEDS:-1}" --shard auto \
   --out "runs/shard-${SLURM_ARRAY_TASK_ID}"
