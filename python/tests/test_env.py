@@ -4,6 +4,7 @@ flight as `rivernav fly`, recordings that rivernav reads, bad inputs, and the ex
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -89,6 +90,23 @@ def test_a_recording_opens_in_rivernav(tmp_path):
          str(tmp_path / "x.rrd")], capture_output=True, text=True,
     )
     assert refly.returncode != 0 and "a person flew it" in refly.stderr
+
+
+def test_a_recording_passes_the_stock_rerun_verifier(tmp_path):
+    # rerun-sdk's own command line, the same version as rivernav's SDK (.ci/run installs it).
+    rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+    assert rerun, "pip install rerun-sdk==0.36.3 for its `rerun rrd verify`"
+    path = tmp_path / "flight.rrd"
+    env = rivernav.RiverEnv(map="map3", max_steps=40)
+    env.record(str(path))
+    _, info = env.reset(seed=4)
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = env.step(info["expert_dps"])
+        done = terminated or truncated
+    verified = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)
+    said = verified.stdout + verified.stderr
+    assert verified.returncode == 0 and "verified without error" in said, said
 
 
 @pytest.mark.parametrize(
