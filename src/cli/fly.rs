@@ -18,6 +18,7 @@ use rivernav::record::{RrdFile, flight_blueprint};
 use rivernav::runner::{EachStep, Flown, HookError, Scenario, StepHook, StepView};
 use rivernav::world::{World, resolve};
 use serde_json::json;
+use sha2::{Digest, Sha256};
 
 /// Where, how high and how fast, who watches, and what counts as failure.
 #[derive(Debug, Clone, Args)]
@@ -150,6 +151,9 @@ pub struct Flight {
     pub id: String,
     /// What happened.
     pub flown: Flown,
+    /// SHA-256 of every step's position and executed command, bit for bit: equal hashes
+    /// are the same flight.
+    pub trajectory_sha256: String,
 }
 
 /// Flies `controller` (or the pilot alone) once, with a progress bar unless `quiet`,
@@ -172,8 +176,13 @@ pub fn fly(
             .progress_chars("=> "),
     );
     bar.set_message(format!("{id} on {}", scenario.map));
+    let mut trace = Sha256::new();
     let mut progress = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
         bar.set_position(s.record.progress_m.max(0.0) as u64);
+        for v in s.record.position {
+            trace.update(v.to_bits().to_le_bytes());
+        }
+        trace.update(s.record.executed_dps.to_bits().to_le_bytes());
         Ok(())
     });
     let mut log = jsonl.map(|w| {
@@ -190,8 +199,14 @@ pub fn fly(
     let flown = scenario
         .fly(controller, stream, hooks)
         .with_context(|| format!("flying {id} on {}", scenario.map))?;
+    drop(progress);
     bar.finish_and_clear();
-    Ok(Flight { id, flown })
+    let trajectory_sha256 = format!("{:x}", trace.finalize());
+    Ok(Flight {
+        id,
+        flown,
+        trajectory_sha256,
+    })
 }
 
 /// Fails when a flight failed before `min` metres (the CI gate).
@@ -229,6 +244,7 @@ pub fn summary_json(f: &Flight, map: &str) -> serde_json::Value {
         "sim_time_s": s.sim_time_s,
         "wall_s": f.flown.wall_s,
         "steps_per_s": s.steps as f64 / f.flown.wall_s.max(1e-9),
+        "trajectory_sha256": f.trajectory_sha256,
     })
 }
 
