@@ -199,7 +199,6 @@ pub fn fly(
     let flown = scenario
         .fly(controller, stream, hooks)
         .with_context(|| format!("flying {id} on {}", scenario.map))?;
-    drop(progress);
     bar.finish_and_clear();
     let trajectory_sha256 = format!("{:x}", trace.finalize());
     Ok(Flight {
