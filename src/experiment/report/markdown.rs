@@ -387,9 +387,15 @@ pub(super) fn markdown(n: &Numbers) -> String {
 pub(super) fn stability_markdown(scale: &Scale, per_seed: &[(u32, Vec<Claim>)]) -> String {
     let mut s = String::new();
     let seeds = per_seed.len();
+    let note = match scale.name.as_str() {
+        "paper" => String::new(),
+        name => format!(
+            "> The `{name}` scale has few pilots and short flights: its tests have little power, so most claims are inconclusive in every seed. It shows how stability is reported; run `--scale paper` to test the paper.\n\n"
+        ),
+    };
     let _ = writeln!(
         s,
-        "# rivernav reproduction report (scale `{}`, {seeds} study seeds)\n\nThe whole study was run {seeds} times with independent seeds (the pilots' individual variation, the DAgger starts, the training initialisation and the test flights). Each seed's full report: {}.\n\n## How verdicts are graded\n\n{RULE}\n\nA claim's verdict is **stable** when every seed gives the same grade; otherwise it **flips**, and the row says how.\n\n| claim | source | {} | agrees in | stable | Hedges' g over seeds |\n|---|---|{}---|---|---|",
+        "# rivernav reproduction report (scale `{}`, {seeds} study seeds)\n\nThe whole study was run {seeds} times with independent seeds (the pilots' individual variation, the DAgger starts, the training initialisation and the test flights). Each seed's full report: {}.\n\n{note}## How verdicts are graded\n\n{RULE}\n\nA claim's verdict is **stable** when every seed gives the same grade; otherwise it **flips**, and the row says how.\n\n| claim | source | {} | agrees in | stable | Hedges' g over seeds |\n|---|---|{}---|---|---|",
         scale.name,
         per_seed
             .iter()
