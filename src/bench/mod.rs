@@ -1,10 +1,11 @@
 //! The measured figures (`rivernav bench …`, run in release mode): the camera, the
-//! simulation core, the controllers and training, a DAgger iteration, and what recording
-//! costs. Each returns its numbers; the command line prints them.
+//! simulation core, the controllers and training, a DAgger iteration, what recording
+//! costs, and what kills at random moments lose. Each returns its numbers; the command line prints them.
 
 mod camera;
 mod controllers;
 mod dagger;
+mod kills;
 mod record;
 mod sim;
 
@@ -14,6 +15,7 @@ pub use controllers::{
     bench_training,
 };
 pub use dagger::{DaggerBenchRow, bench_dagger};
+pub use kills::{KILL_TARGETS, KillError, KillReport, bench_kills};
 pub use record::{RecordBench, bench_record};
 pub use sim::{SimBench, bench_sim};
 

@@ -2,7 +2,8 @@
 
 use clap::{Args, Subcommand};
 use rivernav::bench::{
-    BenchStats, bench_camera, bench_controllers, bench_dagger, bench_record, bench_sim,
+    BenchStats, KILL_TARGETS, bench_camera, bench_controllers, bench_dagger, bench_kills,
+    bench_record, bench_sim,
 };
 use rivernav::camera::{Camera, CameraParams, MAX_VIEWS};
 use rivernav::pilot::PilotProfile;
@@ -35,6 +36,30 @@ pub enum BenchCommand {
     /// controller flies for `--steps` steps at 10 Hz while the window draws; how late the
     /// steps start against the schedule, and the window's frame times, as percentiles.
     Pilot(PilotBenchArgs),
+    /// Crash safety: kills `dagger`, `experiment paper` (smoke scale) and a recorded `fly`
+    /// with SIGKILL at random moments, checks what each kill left, resumes, and compares the
+    /// outcome with an uninterrupted run's: kills survived, samples or units lost.
+    Kills(KillsArgs),
+}
+
+/// Flags of `bench kills`.
+#[derive(Debug, Args)]
+pub struct KillsArgs {
+    /// What to kill: dagger, experiment, fly, or all.
+    #[arg(long, default_value = "all")]
+    target: String,
+    /// Kills per target.
+    #[arg(long, default_value_t = 50)]
+    kills: usize,
+    /// Seed of the kill moments.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Scratch folder (default: a new temporary one, removed afterwards).
+    #[arg(long)]
+    work: Option<std::path::PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Flags of `bench pilot`.
@@ -157,6 +182,7 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<()> {
         BenchCommand::Record(a) => record(a),
         BenchCommand::Read(a) => read(a),
         BenchCommand::Pilot(a) => pilot(a),
+        BenchCommand::Kills(a) => kills(a),
     }
 }
 
@@ -240,6 +266,68 @@ fn read(a: &ReadArgs) -> anyhow::Result<()> {
             rec.chunks.len() as f64 / entities.len().max(1) as f64,
             a.repeats
         );
+    }
+    Ok(())
+}
+
+/// `bench kills`.
+fn kills(a: &KillsArgs) -> anyhow::Result<()> {
+    let targets: Vec<&str> = match a.target.as_str() {
+        "all" => KILL_TARGETS.to_vec(),
+        t if KILL_TARGETS.contains(&t) => vec![t],
+        t => anyhow::bail!("unknown --target '{t}': use dagger, experiment, fly or all"),
+    };
+    if a.kills == 0 {
+        anyhow::bail!("--kills must be at least 1");
+    }
+    let binary = std::env::current_exe()?;
+    let work = a.work.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("rivernav-kills-{}", std::process::id()))
+    });
+    std::fs::create_dir_all(&work)?;
+    let mut reports = Vec::new();
+    for t in targets {
+        let bar = indicatif::ProgressBar::new(a.kills as u64).with_style(
+            indicatif::ProgressStyle::with_template(&format!(
+                "killing {t} [{{bar:40}}] {{pos}}/{{len}} kills ({{elapsed}})"
+            ))?
+            .progress_chars("=> "),
+        );
+        let r = bench_kills(&binary, t, a.kills, a.seed, &work, &mut |k| {
+            bar.set_position(k as u64)
+        })?;
+        bar.finish_and_clear();
+        if !a.json {
+            println!(
+                "{t}: {} kills ({} after something was committed), {} left everything committed readable, {} lost, {} duplicated, outcome {} the uninterrupted run's ({:.1} s)",
+                r.kills,
+                r.with_data,
+                r.consistent,
+                r.lost,
+                r.duplicated,
+                if r.same_outcome {
+                    "equal to"
+                } else {
+                    "DIFFERENT from"
+                },
+                r.reference_s
+            );
+        }
+        reports.push(r);
+    }
+    if a.work.is_none() {
+        let _ = std::fs::remove_dir_all(&work);
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&reports)?);
+    }
+    let bad: Vec<&str> = reports
+        .iter()
+        .filter(|r| !r.same_outcome || r.lost > 0 || r.duplicated > 0 || r.consistent < r.kills)
+        .map(|r| r.target.as_str())
+        .collect();
+    if !bad.is_empty() {
+        anyhow::bail!("kills lost or damaged data in: {}", bad.join(", "));
     }
     Ok(())
 }
