@@ -36,6 +36,27 @@ fn config(seed: u64, maps: &[&str], steps: usize, iterations: u32) -> DaggerConf
     }
 }
 
+/// The camera of these tests' runs (`config`'s size).
+fn small_camera() -> Camera {
+    Camera::new(CameraParams {
+        width: 128,
+        height: 96,
+        ..CameraParams::default()
+    })
+    .unwrap()
+}
+
+/// A fresh run into `out`.
+fn options<'a>(out: &'a Path, encoder: &'a Path) -> RunOptions<'a> {
+    RunOptions {
+        out,
+        resume: false,
+        record: false,
+        encoder,
+        person: None,
+    }
+}
+
 /// The bytes of iteration `k`'s weights.
 fn weights(out: &Path, k: u32) -> Vec<u8> {
     std::fs::read(weights_dir(out, k).join("vae_head.safetensors")).unwrap()
@@ -46,24 +67,18 @@ fn weights(out: &Path, k: u32) -> Vec<u8> {
 #[test]
 fn dagger_aggregates_every_takeover_and_retrains_on_the_whole_aggregate() {
     let encoder = assets_dir().unwrap().join("vae.safetensors");
-    let mut camera = Camera::new(CameraParams {
-        width: 128,
-        height: 96,
-        ..CameraParams::default()
-    })
-    .unwrap();
+    let mut camera = small_camera();
     // Beginner pilot 1 on the two hard maps: its first policy needs help.
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = config(1, &["map5", "map6"], 250, 3);
     cfg.pilot = PilotProfile::named("1").unwrap();
-    let options = RunOptions {
-        out: dir.path(),
-        resume: false,
-        record: false,
-        encoder: &encoder,
-        person: None,
-    };
-    let reports = run(&cfg, &options, &mut camera, &mut |_| {}).unwrap();
+    let reports = run(
+        &cfg,
+        &options(dir.path(), &encoder),
+        &mut camera,
+        &mut |_| {},
+    )
+    .unwrap();
     assert_eq!(reports.len(), 4);
     let mut total = 0;
     for r in &reports {
@@ -96,26 +111,20 @@ fn dagger_aggregates_every_takeover_and_retrains_on_the_whole_aggregate() {
 #[test]
 fn fresh_starts_are_common_to_every_pilot_with_the_same_seed() {
     let encoder = assets_dir().unwrap().join("vae.safetensors");
-    let mut camera = Camera::new(CameraParams {
-        width: 128,
-        height: 96,
-        ..CameraParams::default()
-    })
-    .unwrap();
+    let mut camera = small_camera();
     // Different pilots in runs of different seeds: only the start seed is shared.
     let mut first_position = |pilot: &str, run_seed: u64, starts: Starts| {
         let dir = tempfile::tempdir().unwrap();
         let mut cfg = config(run_seed, &["map1"], 5, 0);
         cfg.pilot = PilotProfile::named(pilot).unwrap();
         cfg.starts = starts;
-        let options = RunOptions {
-            out: dir.path(),
-            resume: false,
-            record: false,
-            encoder: &encoder,
-            person: None,
-        };
-        run(&cfg, &options, &mut camera, &mut |_| {}).unwrap();
+        run(
+            &cfg,
+            &options(dir.path(), &encoder),
+            &mut camera,
+            &mut |_| {},
+        )
+        .unwrap();
         samples(dir.path(), 0, &["map1"])[0].meta.position
     };
     let a = first_position("3", 1, Starts::Fresh { seed: 7 });

@@ -69,15 +69,20 @@ def test_expert_labels_fly_the_flight_rivernav_fly_flies(tmp_path):
         assert np.array_equal(np.float32(s["position"]), np.float32(positions[k])), f"step {k}"
 
 
-def test_a_recording_opens_in_rivernav(tmp_path):
-    path = tmp_path / "flight.rrd"
-    env = rivernav.RiverEnv(map="map2", max_steps=30)
+def record_expert_flight(path: Path, map: str, seed: int, max_steps: int) -> None:
+    """Records a flight on `map` flown by the expert's labels, to its end."""
+    env = rivernav.RiverEnv(map=map, max_steps=max_steps)
     env.record(str(path))
-    _, info = env.reset(seed=2)
+    _, info = env.reset(seed=seed)
     done = False
     while not done:
         _, _, terminated, truncated, info = env.step(info["expert_dps"])
         done = terminated or truncated
+
+
+def test_a_recording_opens_in_rivernav(tmp_path):
+    path = tmp_path / "flight.rrd"
+    record_expert_flight(path, "map2", seed=2, max_steps=30)
     assert path.exists(), "complete when the flight ends"
     out = subprocess.run(
         [rivernav_bin(), "bench", "read", str(path), "--json"],
@@ -97,13 +102,7 @@ def test_a_recording_passes_the_stock_rerun_verifier(tmp_path):
     rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
     assert rerun, "pip install rerun-sdk==0.36.3 for its `rerun rrd verify`"
     path = tmp_path / "flight.rrd"
-    env = rivernav.RiverEnv(map="map3", max_steps=40)
-    env.record(str(path))
-    _, info = env.reset(seed=4)
-    done = False
-    while not done:
-        _, _, terminated, truncated, info = env.step(info["expert_dps"])
-        done = terminated or truncated
+    record_expert_flight(path, "map3", seed=4, max_steps=40)
     verified = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)
     said = verified.stdout + verified.stderr
     assert verified.returncode == 0 and "verified without error" in said, said
