@@ -745,3 +745,65 @@ fn exporting_what_is_not_a_flight_recording_is_refused() {
     assert!(err.contains(s(&missing)), "{err}");
     assert_eq!(names(dir.path()), ["g.rrd"]);
 }
+
+/// A PNG whose header claims `width × height` RGB pixels, with almost no data behind it.
+fn png_claiming(width: u32, height: u32) -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xedb8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let chunk = |kind: &[u8], data: &[u8]| {
+        let mut out = (data.len() as u32).to_be_bytes().to_vec();
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        out.extend_from_slice(&body);
+        out.extend_from_slice(&crc32(&body).to_be_bytes());
+        out
+    };
+    let mut ihdr = width.to_be_bytes().to_vec();
+    ihdr.extend_from_slice(&height.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(chunk(b"IHDR", &ihdr));
+    png.extend(chunk(
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    ));
+    png.extend(chunk(b"IEND", &[]));
+    png
+}
+
+#[test]
+fn a_frame_claiming_100k_by_100k_pixels_is_skipped_without_allocating_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = frames(3);
+    let mut images: Vec<(Vec<u8>, &str)> = good.iter().map(|f| (jpeg(f), "jpeg")).collect();
+    // 30 GB of pixels, claimed: decoding must refuse it within the image limits.
+    images.insert(1, (png_claiming(100_000, 100_000), "png"));
+    let mcap = dir.path().join("huge.mcap");
+    foxglove_mcap(&mcap, &images);
+    let out = dir.path().join("h.rrd");
+    let (ok, _, err) = rivernav(&[
+        "replay-mcap",
+        s(&mcap),
+        "--controller",
+        "straight",
+        "--out",
+        s(&out),
+    ]);
+    assert!(ok, "{err}");
+    for needle in ["skipped 1 of 4", "frame 1", "png", "limit"] {
+        assert!(err.contains(needle), "{err:?} should mention {needle:?}");
+    }
+    assert_eq!(recorded_commands(&out, "straight").len(), 3);
+}

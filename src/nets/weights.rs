@@ -666,6 +666,13 @@ mod tests {
         );
         std::fs::write(&path, b"not a safetensors file")?;
         assert!(matches!(load_err(&path), WeightsError::Corrupt { .. }));
+        // A header claiming 10 GB in a file of a few bytes is refused, not allocated.
+        let mut hostile = 10_000_000_000u64.to_le_bytes().to_vec();
+        hostile.extend_from_slice(b"{}");
+        std::fs::write(&path, &hostile)?;
+        let e = load_err(&path);
+        assert!(matches!(e, WeightsError::Corrupt { .. }), "{e}");
+        assert!(e.to_string().contains("head.safetensors"), "{e}");
 
         let path = head_file(dir.path())?;
         std::fs::remove_file(sidecar_path(&path))?;
