@@ -198,3 +198,30 @@ pub fn sha256_file(path: &Path) -> Result<String, FileError> {
     let bytes = fs::read(path).map_err(FileError::io(path, "read"))?;
     Ok(sha256_hex(&bytes))
 }
+
+/// What is wrong with the file system that holds `path`, when something is: read-only, or
+/// less than 1 MiB free. Explains a write that failed without saying why (rerun's file
+/// sink reports only that its writer stopped).
+pub fn disk_trouble(path: &Path) -> Option<String> {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = path
+        .ancestors()
+        .skip(1)
+        .find(|d| d.as_os_str().is_empty() || d.exists())?;
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a NUL-terminated path and `st` a writable statvfs.
+    if unsafe { libc::statvfs(c.as_ptr(), &mut st) } != 0 {
+        return None;
+    }
+    if st.f_flag & libc::ST_RDONLY != 0 {
+        return Some(format!("{} is on a read-only file system", dir.display()));
+    }
+    let free = st.f_bavail as u64 * st.f_frsize as u64;
+    (free < 1 << 20).then(|| format!("the disk is full: {free} bytes free in {}", dir.display()))
+}

@@ -74,10 +74,9 @@ pub fn send(stream: &RecordingStream, blueprint: &Blueprint) -> Result<(), Recor
 }
 
 fn flush(stream: &RecordingStream) -> Result<(), RecordError> {
-    stream.flush_blocking().map_err(|e| RecordError::Flush {
-        path: "(the layout)".into(),
-        source: e,
-    })
+    stream
+        .flush_blocking()
+        .map_err(|e| RecordError::flush("(the layout)".into(), e))
 }
 
 /// The entity path and name of every time-series view in the layout's messages.

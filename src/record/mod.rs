@@ -59,14 +59,27 @@ pub enum RecordError {
     #[error("recording metadata")]
     Meta(#[from] serde_json::Error),
     /// The stream could not be flushed to disk.
-    #[error("flushing '{}'", path.display())]
+    #[error("flushing '{}'{}", path.display(), disk.as_ref().map(|d| format!(" ({d})")).unwrap_or_default())]
     Flush {
         /// The file.
         path: PathBuf,
+        /// What is wrong with its file system, when the sink did not say.
+        disk: Option<String>,
         /// Why.
         #[source]
         source: rerun::sink::SinkFlushError,
     },
+}
+
+impl RecordError {
+    /// A failed flush of `path`, with what is wrong with its file system, if anything.
+    pub fn flush(path: PathBuf, source: rerun::sink::SinkFlushError) -> Self {
+        Self::Flush {
+            disk: crate::files::disk_trouble(&path),
+            path,
+            source,
+        }
+    }
 }
 
 /// How a file's rows are gathered into chunks: up to 5 s or 8 MiB at a time, so a flight's
@@ -116,10 +129,9 @@ impl RrdFile {
         layout::send(&stream, &blueprint)?;
         // Write the layout first, so that a viewer opening the file (or a cut copy of it)
         // lays it out from the first frame.
-        stream.flush_blocking().map_err(|e| RecordError::Flush {
-            path: path.clone(),
-            source: e,
-        })?;
+        stream
+            .flush_blocking()
+            .map_err(|e| RecordError::flush(path.clone(), e))?;
         Ok(Self { stream, file })
     }
 
@@ -127,10 +139,7 @@ impl RrdFile {
     pub fn finish(self) -> Result<PathBuf, RecordError> {
         self.stream
             .flush_blocking()
-            .map_err(|e| RecordError::Flush {
-                path: self.file.path().to_path_buf(),
-                source: e,
-            })?;
+            .map_err(|e| RecordError::flush(self.file.path().to_path_buf(), e))?;
         drop(self.stream);
         Ok(self.file.commit()?)
     }
