@@ -19,6 +19,18 @@ use rivernav::observation::Observation;
 use rivernav::observation::synthetic_frames;
 use rivernav::policy::ControllerKind;
 
+/// `rivernav replay-mcap MCAP --controller straight --out OUT`.
+fn replay_straight(mcap: &Path, out: &Path) -> (bool, String, String) {
+    rivernav(&[
+        "replay-mcap",
+        s(mcap),
+        "--controller",
+        "straight",
+        "--out",
+        s(out),
+    ])
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -496,14 +508,7 @@ fn frames_in_an_unexpected_encoding_are_skipped_and_named() {
         writer.close().unwrap();
     }
     let out = dir.path().join("r.rrd");
-    let (ok, _, err) = rivernav(&[
-        "replay-mcap",
-        s(&mcap),
-        "--controller",
-        "straight",
-        "--out",
-        s(&out),
-    ]);
+    let (ok, _, err) = replay_straight(&mcap, &out);
     assert!(ok, "{err}");
     for needle in [
         "warning",
@@ -524,14 +529,7 @@ fn frames_in_an_unexpected_encoding_are_skipped_and_named() {
     let webp = dir.path().join("webp.mcap");
     foxglove_mcap(&webp, &vec![(b"RIFF....WEBPVP8 ".to_vec(), "webp"); 3]);
     let out = dir.path().join("none.rrd");
-    let (ok, _, err) = rivernav(&[
-        "replay-mcap",
-        s(&webp),
-        "--controller",
-        "straight",
-        "--out",
-        s(&out),
-    ]);
+    let (ok, _, err) = replay_straight(&webp, &out);
     assert!(!ok);
     for needle in [s(&webp), "no frame of topic '/cam'", "webp", "jpeg and png"] {
         assert!(err.contains(needle), "{err:?} should mention {needle:?}");
@@ -584,14 +582,7 @@ fn topics_are_chosen_or_refused_with_the_image_topics_listed() {
         }
         writer.close().unwrap();
     }
-    let (ok, _, err) = rivernav(&[
-        "replay-mcap",
-        s(&two),
-        "--controller",
-        "straight",
-        "--out",
-        s(&out),
-    ]);
+    let (ok, _, err) = replay_straight(&two, &out);
     assert!(!ok);
     for needle in ["several image topics", "/left", "/right", "--topic"] {
         assert!(err.contains(needle), "{err:?} should mention {needle:?}");
@@ -610,14 +601,7 @@ fn topics_are_chosen_or_refused_with_the_image_topics_listed() {
             .log_with_time(&Log::default(), 0u64);
         writer.close().unwrap();
     }
-    let (ok, _, err) = rivernav(&[
-        "replay-mcap",
-        s(&logs),
-        "--controller",
-        "straight",
-        "--out",
-        s(&out),
-    ]);
+    let (ok, _, err) = replay_straight(&logs, &out);
     assert!(!ok);
     for needle in [
         s(&logs),
@@ -641,14 +625,7 @@ fn cut_and_corrupt_files_are_replayed_up_to_the_cut_or_refused() {
     let cut = dir.path().join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 6 / 10]).unwrap();
     let out = dir.path().join("cut.rrd");
-    let (ok, _, err) = rivernav(&[
-        "replay-mcap",
-        s(&cut),
-        "--controller",
-        "straight",
-        "--out",
-        s(&out),
-    ]);
+    let (ok, _, err) = replay_straight(&cut, &out);
     assert!(ok, "{err}");
     assert!(
         err.contains("warning") && err.contains(s(&cut)) && err.contains("cut short"),
@@ -793,14 +770,7 @@ fn a_frame_claiming_100k_by_100k_pixels_is_skipped_without_allocating_them() {
     let mcap = dir.path().join("huge.mcap");
     foxglove_mcap(&mcap, &images);
     let out = dir.path().join("h.rrd");
-    let (ok, _, err) = rivernav(&[
-        "replay-mcap",
-        s(&mcap),
-        "--controller",
-        "straight",
-        "--out",
-        s(&out),
-    ]);
+    let (ok, _, err) = replay_straight(&mcap, &out);
     assert!(ok, "{err}");
     for needle in ["skipped 1 of 4", "frame 1", "png", "limit"] {
         assert!(err.contains(needle), "{err:?} should mention {needle:?}");
