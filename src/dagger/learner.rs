@@ -91,8 +91,9 @@ pub enum LearnError {
     /// The model the trainer wrote does not keep its contract.
     #[error("the model your trainer wrote is unusable")]
     Model(#[source] Box<ControllerError>),
-    /// Copying the encoder failed.
-    #[error("{}: {source}", path.display())]
+    /// Writing the weights (their folder, the encoder's copy, the final rename) failed;
+    /// the operating system's reason follows as the source.
+    #[error("cannot write '{}'", path.display())]
     Io {
         /// The file.
         path: PathBuf,
