@@ -221,7 +221,7 @@ pub fn bench_kills(
                 strip_timings(&mut v);
                 Some(v)
             };
-            let units = |d: &Path| count_files(&d.join("units"), "result.json");
+            let units = |d: &Path| files(&d.join("units"), "result.json").len();
             let (a, b) = (units(&reference), units(&cut));
             report.lost = a.saturating_sub(b);
             report.duplicated = b.saturating_sub(a);
@@ -290,10 +290,6 @@ fn files(dir: &Path, name: &str) -> Vec<PathBuf> {
         }
     }
     out
-}
-
-fn count_files(dir: &Path, name: &str) -> usize {
-    files(dir, name).len()
 }
 
 fn chunks(dir: &Path) -> Vec<PathBuf> {

@@ -183,11 +183,6 @@ impl TeachRepeat {
             processing_ms: None,
         }
     }
-
-    /// The index of the keyframe it is at.
-    pub fn matched(&self) -> usize {
-        self.at
-    }
 }
 
 impl Controller for TeachRepeat {
