@@ -19,9 +19,6 @@ struct BakeOut {
     @location(4) cover: f32,
 };
 
-// Grain: noise at this many times the base frequency (octaves of 0.6 and 0.3 m in b and a).
-const GRAIN_SCALE: f32 = 11.0;
-
 @vertex
 fn vs_terrain(@location(0) pos: vec3<f32>, @location(1) normal: vec3<f32>) -> TerrainOut {
     var o: TerrainOut;
@@ -53,36 +50,6 @@ fn vs_terrain_bake(
 @vertex
 fn vs_terrain_shadow(@location(0) pos: vec3<f32>) -> @builtin(position) vec4<f32> {
     return g.clip_from_world * vec4<f32>(pos, 1.0);
-}
-
-// Distance beyond the shore where the hills read fully as distant forest, m.
-const FAR_FOREST_M: f32 = 42.0;
-
-// The ground's colour at `p`, without the finest grain (which views add).
-fn albedo(p: vec3<f32>, n: vec3<f32>, bank: f32, beyond: f32, cover: f32) -> vec3<f32> {
-    // Octaves of 25, 12, 6 and 3 m (coarse) and of 2.3 and 1.1 m (fine).
-    let coarse = noise_at(p.xy, 0.0);
-    let fine = noise_at(p.xy * GRAIN_SCALE, 0.0);
-    let patches = coarse.b;
-    let mottle = fine.r;
-    // Forest floor: moss and grass, with leaf litter in patches and under the crowns.
-    let moss = g.palette[0].rgb * (0.6 + 0.5 * mottle);
-    let litter = g.palette[6].rgb * (1.0 + 0.4 * fine.g);
-    var c = mix(moss, litter, clamp(smoothstep(0.5, 0.8, patches) * 0.5 + cover * 0.45, 0.0, 0.85));
-    // Undergrowth thickens away from the river; the far hills read as a carpet of crowns.
-    let wild = smoothstep(6.0, FAR_FOREST_M, beyond + (patches - 0.5) * 16.0);
-    let crowns = coarse.a * 0.6 + mottle * 0.4;
-    let trees = mix(g.palette[3].rgb, g.palette[4].rgb, smoothstep(0.3, 0.7, patches));
-    let leafy = mix(g.palette[7].rgb, trees, wild);
-    c = mix(c, leafy * (0.3 + 0.8 * crowns), wild * 0.9);
-    // Bank: mud, gravel or rock with tufts of grass.
-    let tufts = smoothstep(0.45, 0.75, fine.g) * 0.6;
-    let bank_c = mix(g.palette[1].rgb * 0.75 * (0.8 + 0.4 * mottle), moss, tufts);
-    c = mix(c, bank_c, smoothstep(0.25, 0.75, bank + (mottle - 0.5) * 0.5));
-    // Steep slopes show bare soil or rock.
-    c = mix(c, g.palette[1].rgb * (0.55 + 0.3 * mottle), smoothstep(0.85, 0.55, n.z) * 0.6);
-    // Wet and dark at the waterline.
-    return c * (1.0 - 0.55 * smoothstep(0.4, 0.0, p.z));
 }
 
 // Into the lightmap, once per world: the ground's radiance (lit albedo; see `ground_at`), and
