@@ -144,10 +144,15 @@ pub struct DemoArgs {
     /// Where to write the recording.
     #[arg(long, default_value = "recordings/demo.rrd")]
     out: PathBuf,
+    /// Your own controllers to fly beside the shipped ones, comma-separated
+    /// (onnx:MODEL.onnx, or built-in names).
+    #[arg(long, value_delimiter = ',', value_parser = super::controller_spec)]
+    controller: Vec<ControllerSpec>,
 }
 
-/// `rivernav demo`: the controllers fly novel1 from one start under the expert's
-/// supervision into `recordings/demo.rrd`, which then opens in the embedded viewer.
+/// `rivernav demo`: the shipped controllers (and any `--controller`) fly novel1 from one
+/// start under the expert's supervision into `recordings/demo.rrd`, which then opens in the
+/// embedded viewer.
 pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -158,8 +163,11 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
         ..FlightOpts::on("novel1")
     }
     .scenario()?;
-    let learned = ControllerKind::LEARNED.map(ControllerSpec::shipped);
-    let flown = fly_comparison(&scenario, &learned, &args.out, false)?;
+    let mut controllers = ControllerKind::LEARNED
+        .map(ControllerSpec::shipped)
+        .to_vec();
+    controllers.extend(args.controller.iter().cloned());
+    let flown = fly_comparison(&scenario, &controllers, &args.out, false)?;
     for f in &flown {
         print_summary(f, &scenario.map);
     }
