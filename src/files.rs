@@ -41,7 +41,8 @@ impl FileError {
         }
     }
 
-    fn io(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
+    /// Maps an OS error while doing `action` to `path`.
+    pub fn io(path: &Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
         let path = path.to_path_buf();
         move |source| FileError::Io {
             path,

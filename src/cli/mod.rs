@@ -5,6 +5,7 @@ mod bench;
 mod compare;
 mod dagger;
 mod experiment;
+mod export_lerobot;
 mod export_onnx;
 mod fly;
 mod hotspots;
@@ -64,6 +65,9 @@ enum Command {
     ReplayMcap(mcap::ReplayMcapArgs),
     /// Write rivernav's e2e or vae network as ONNX, with its input/output contract.
     ExportOnnx(export_onnx::ExportOnnxArgs),
+    /// Write a DAgger run's data set as a LeRobot v3.0 data set (Parquet), for LeRobot
+    /// and Rerun's LeRobot importer.
+    ExportLerobot(export_lerobot::ExportLeRobotArgs),
     /// The paper's evaluation: DAgger for 15 pilots, test flights, robustness, baselines,
     /// a report with figures and statistics; shardable across a batch scheduler.
     #[command(subcommand)]
@@ -103,6 +107,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Command::ExportMcap(a) => mcap::export(&a),
         Command::ReplayMcap(a) => mcap::replay_mcap(&a),
         Command::ExportOnnx(a) => export_onnx::run(&a),
+        Command::ExportLerobot(a) => export_lerobot::run(&a),
         Command::Refly(a) => refly::run(&a),
         Command::Pilot(a) => pilot::run(&a),
     }

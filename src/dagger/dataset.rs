@@ -268,7 +268,8 @@ impl Reader<'_> {
     }
 }
 
-fn encode_png(f: &Frame) -> std::io::Result<Vec<u8>> {
+/// A frame as PNG (lossless).
+pub(super) fn encode_png(f: &Frame) -> std::io::Result<Vec<u8>> {
     use image::ImageEncoder;
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new(&mut out)

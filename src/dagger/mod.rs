@@ -3,12 +3,13 @@
 //! (`samples`), the append-only data set (`dataset`), what each controller kind retrains
 //! (`learner`; a user's own command for ONNX controllers: `trainer`), `rivernav train`
 //! (`cloning`), and the intervention-based DAgger loop (`run`), with a simulated pilot or
-//! a person flying live (`person`).
+//! a person flying live (`person`); the data set exported as LeRobot's (`lerobot`).
 
 mod cloning;
 mod dataset;
 mod demos;
 mod learner;
+mod lerobot;
 mod person;
 mod run;
 mod samples;
@@ -23,6 +24,7 @@ pub use dataset::{
 };
 pub use demos::{DemoParams, collect_demos};
 pub use learner::{LearnError, Learner, TrainReport, TrainingBudget};
+pub use lerobot::{LEROBOT_VERSION, LeRobotError, LeRobotSummary, export_lerobot};
 pub use person::Person;
 pub use run::{
     DaggerConfig, DaggerError, IterationReport, Mode, Progress, RunOptions, Starts, dataset_dir,
