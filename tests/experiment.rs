@@ -369,3 +369,83 @@ fn teach_and_repeat_repeats_a_taught_route_with_small_error() {
     assert!(why.contains("lost track"), "{why}");
     assert!(lost.summary.sim_time_s < 20.0, "{:?}", lost.summary);
 }
+
+#[test]
+fn a_users_controller_flies_the_studys_test_flights_and_is_reported_beside_the_groups() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("mine.onnx");
+    let o = rivernav(&[
+        "export-onnx",
+        "--controller",
+        "vae",
+        "--out",
+        model.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let spec = format!("onnx:{}", model.display());
+    let out = dir.path().join("guests");
+    study("smoke", &out, &["--controller", &spec]);
+    let guest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report/units/guest-1.json")).unwrap())
+            .unwrap();
+    let tests = &guest["tests"];
+    // The smoke protocol: 1 trial, 1 random start, 3 lights and 2 heights of 1 flight each.
+    assert_eq!(tests["trials_m"].as_array().unwrap().len(), 1, "{guest}");
+    assert_eq!(tests["random_starts"].as_array().unwrap().len(), 1);
+    assert_eq!(tests["lights"].as_array().unwrap().len(), 3);
+    assert_eq!(tests["heights"].as_array().unwrap().len(), 2);
+    assert!(tests["processing_ms"].as_f64().unwrap() > 0.0, "{guest}");
+    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    let row = format!("| **{}** |", guest["controller"].as_str().unwrap());
+    assert!(
+        md.contains("## Your controllers") && md.contains(&row),
+        "{md}"
+    );
+    assert_eq!(md.matches("(best of its group)").count(), 3, "{md}");
+    assert_resumes("smoke", &out, &["--controller", &spec], 6);
+
+    // Another model under the same name is another study; a missing one is refused at once.
+    let o = rivernav(&[
+        "export-onnx",
+        "--controller",
+        "e2e",
+        "--out",
+        model.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let again = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "smoke",
+        "--out",
+        out.to_str().unwrap(),
+        "--controller",
+        &spec,
+    ]);
+    let said = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && said.contains("--controller"),
+        "{said}"
+    );
+    let fresh = dir.path().join("none");
+    let missing = rivernav(&[
+        "experiment",
+        "paper",
+        "--scale",
+        "smoke",
+        "--out",
+        fresh.to_str().unwrap(),
+        "--controller",
+        "onnx:nowhere.onnx",
+    ]);
+    let said = String::from_utf8_lossy(&missing.stderr);
+    assert!(
+        !missing.status.success() && said.contains("nowhere.onnx"),
+        "{said}"
+    );
+    assert!(
+        !fresh.exists(),
+        "nothing is written for a controller that cannot fly"
+    );
+}

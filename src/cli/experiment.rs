@@ -7,8 +7,8 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rivernav::camera::{Camera, CameraParams};
-use rivernav::experiment::{Scale, Shard, StudyProgress, merge, run_study};
-use rivernav::policy::{VAE_ENCODER_FILE, assets_dir};
+use rivernav::experiment::{Guest, Scale, Shard, StudyProgress, merge, run_study};
+use rivernav::policy::{ControllerSpec, VAE_ENCODER_FILE, assets_dir};
 
 /// Experiment subcommands.
 #[derive(Debug, Subcommand)]
@@ -41,6 +41,10 @@ pub struct PaperArgs {
     /// training, test flights); the report then says per claim in how many it holds.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=10))]
     study_seeds: u32,
+    /// Your own controllers (onnx:MODEL.onnx, or built-in names), comma-separated: each is
+    /// flown as given through the study's test flights and reported beside the groups'.
+    #[arg(long, value_delimiter = ',', value_parser = super::controller_spec)]
+    controller: Vec<ControllerSpec>,
 }
 
 /// Flags of `experiment merge`.
@@ -85,8 +89,18 @@ pub fn run(c: &ExperimentCommand) -> anyhow::Result<()> {
 }
 
 fn paper(a: &PaperArgs) -> anyhow::Result<()> {
+    let guests = a
+        .controller
+        .iter()
+        .map(|spec| {
+            // Refused here, before any unit runs, if it cannot fly.
+            spec.load()?;
+            Ok(Guest::of(spec.clone())?)
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let scale = Scale {
         study_seeds: a.study_seeds,
+        guests,
         ..Scale::named(&a.scale).ok_or_else(|| {
             anyhow::anyhow!("unknown --scale '{}': use quick, paper or smoke", a.scale)
         })?

@@ -9,6 +9,7 @@ mod plot;
 mod report;
 mod scale;
 mod shard;
+mod test_flights;
 mod units;
 
 pub use claims::{ALPHA, Claim, Grade, Outcome, Part, RULE};
@@ -18,11 +19,12 @@ pub use plot::{
     picture_grid, trajectories,
 };
 pub use report::{ReportError, write_report};
-pub use scale::{Scale, split_unit};
+pub use scale::{Guest, Scale, split_unit};
 pub use shard::{Shard, ShardError, shard_from_env};
+pub use test_flights::TestFlights;
 pub use units::{
-    IterationResult, PilotResult, SimilarityResult, TeachRepeatResult, UnitContext, UnitResult,
-    group_controller, run_unit,
+    GuestResult, IterationResult, PilotResult, SimilarityResult, TeachRepeatResult, UnitContext,
+    UnitResult, group_controller, run_unit,
 };
 
 use std::collections::BTreeMap;
@@ -137,7 +139,7 @@ pub fn run_study(
             let stored: StudyFile = read_json(&study_path)?;
             if stored != study {
                 return Err(StudyError::Mismatch(format!(
-                    "{} holds a study of another scale or shard ({} {:?}); choose another --out",
+                    "{} holds a study of another scale, shard or set of --controller models ({} {:?}); choose another --out",
                     out.display(),
                     stored.scale.name,
                     stored.shard

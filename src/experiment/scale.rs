@@ -1,8 +1,30 @@
-//! How big a study is: `quick` (minutes, for CI) or `paper` (the full protocol).
+//! How big a study is: `quick` (minutes, for CI) or `paper` (the full protocol), and the
+//! users' own controllers it also tests.
 
 use serde::{Deserialize, Serialize};
 
+use crate::files::{FileError, sha256_file};
+use crate::policy::ControllerSpec;
 use crate::world::TRAINING_MAPS;
+
+/// A controller of the user's that the study puts through its test flights beside the
+/// groups' (not trained: flown as given).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Guest {
+    /// The controller (`onnx:MODEL.onnx`, or a built-in with its weights).
+    pub spec: ControllerSpec,
+    /// The SHA-256 of its model or weights file (none: shipped weights), so that a resumed
+    /// or merged study refuses a changed model.
+    pub sha256: Option<String>,
+}
+
+impl Guest {
+    /// `spec`, with its file's hash.
+    pub fn of(spec: ControllerSpec) -> Result<Self, FileError> {
+        let sha256 = spec.weights.as_deref().map(sha256_file).transpose()?;
+        Ok(Self { spec, sha256 })
+    }
+}
 
 /// The study's size. Everything a unit does follows from it and the unit's name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -43,6 +65,9 @@ pub struct Scale {
     /// initialisation and test seeds all change with the study seed).
     #[serde(default = "one_u32")]
     pub study_seeds: u32,
+    /// The users' controllers flown through the test flights (units `guest-1`, …).
+    #[serde(default)]
+    pub guests: Vec<Guest>,
 }
 
 fn one() -> usize {
@@ -83,6 +108,7 @@ impl Scale {
             condition_flights: 1,
             fresh_starts: true,
             study_seeds: 1,
+            guests: Vec::new(),
         }
     }
 
@@ -105,6 +131,7 @@ impl Scale {
             condition_flights: 2,
             fresh_starts: true,
             study_seeds: 1,
+            guests: Vec::new(),
         }
     }
 
@@ -128,6 +155,7 @@ impl Scale {
             condition_flights: 5,
             fresh_starts: true,
             study_seeds: 1,
+            guests: Vec::new(),
         }
     }
 
@@ -139,13 +167,15 @@ impl Scale {
     }
 
     /// The study's independent units, in order: one per pilot, then the teach-and-repeat
-    /// baseline and the map similarity; with several study seeds, each is `seedS/UNIT`.
+    /// baseline, the map similarity and one per guest controller; with several study
+    /// seeds, each is `seedS/UNIT`.
     pub fn units(&self) -> Vec<String> {
         let one: Vec<String> = self
             .pilots()
             .iter()
             .map(|p| format!("pilot{p}"))
             .chain(["teach-repeat".to_string(), "similarity".to_string()])
+            .chain((1..=self.guests.len()).map(|g| format!("guest-{g}")))
             .collect();
         match self.study_seeds {
             0 | 1 => one,
@@ -178,5 +208,8 @@ mod tests {
         assert_eq!(units[5], "seed2/pilot1");
         assert_eq!(split_unit(&units[5]), (2, "pilot1"));
         assert_eq!(split_unit("teach-repeat"), (1, "teach-repeat"));
+        s.guests = vec![Guest::of(ControllerSpec::parse("straight").unwrap()).unwrap()];
+        assert_eq!(s.units().len(), 18);
+        assert_eq!(s.units()[5], "seed1/guest-1");
     }
 }

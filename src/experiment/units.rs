@@ -1,7 +1,8 @@
 //! The study's independent units and what each measures. A pilot unit trains its group's
 //! controller with DAgger, then flies the test map (Fig. 12, 13, Table 4), the test map
 //! under three lights and four heights (Fig. 16, 17) and a training map (Fig. 18). The
-//! teach-and-repeat unit is Fig. 18's baseline; the similarity unit compares the maps.
+//! teach-and-repeat unit is Fig. 18's baseline; the similarity unit compares the maps; a
+//! guest unit flies a user's controller through the same test flights (`test_flights`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -11,18 +12,18 @@ use serde::{Deserialize, Serialize};
 use super::Scale;
 use super::pictures::{Picture, overlay};
 use super::scale::split_unit;
+use super::test_flights::{TestFlights, Tester, fly_tests};
 use crate::camera::Camera;
 use crate::dagger::{
     self, DaggerConfig, DaggerError, DataSample, Learner, Mode, RunOptions, Starts, TrainingBudget,
     dataset_dir, read_all, weights_dir,
 };
-use crate::episode::{EpisodeConfig, Event, FlightMetrics, OnFailure, Start, combine, spawn_state};
+use crate::episode::{EpisodeConfig, FlightMetrics, Start, combine, spawn_state};
 use crate::eval::{FrameSimilarity, TeachRepeat, compare_maps, teach};
 use crate::flight::FlightParams;
 use crate::observation::Observation;
-use crate::pilot::{Level, Pilot, PilotProfile};
-use crate::policy::{Controller, ControllerKind};
-use crate::runner::{EachStep, FlightRun, HookError, RecordInto, StepView};
+use crate::pilot::{Level, PilotProfile};
+use crate::policy::{Controller, ControllerKind, ControllerSpec};
 use crate::world::{Light, World, resolve};
 
 /// One DAgger iteration of a pilot, per difficulty.
@@ -158,6 +159,20 @@ pub struct SimilarityResult {
     pub lights: Vec<Picture>,
 }
 
+/// What a guest unit measured: a user's controller through the same test flights as the
+/// groups' (not trained).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GuestResult {
+    /// Its name in the report (an ONNX model's file stem, or the kind).
+    pub controller: String,
+    /// The controller as named.
+    pub spec: ControllerSpec,
+    /// The pilot who watched it where the protocol has one watch (takeovers are failures).
+    pub watcher: String,
+    /// Its test flights.
+    pub tests: TestFlights,
+}
+
 /// A unit's result, as `units/NAME/result.json` holds it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "unit", rename_all = "snake_case")]
@@ -168,6 +183,8 @@ pub enum UnitResult {
     TeachRepeat(TeachRepeatResult),
     /// Map similarity.
     Similarity(SimilarityResult),
+    /// A user's controller through the test flights.
+    Guest(Box<GuestResult>),
 }
 
 /// The controller group `g` (1–3) of Table 2 trained.
@@ -201,6 +218,15 @@ pub fn run_unit(name: &str, cx: &mut UnitContext<'_>) -> Result<UnitResult, Dagg
     match name {
         "teach-repeat" => teach_repeat_unit(study_seed, cx).map(UnitResult::TeachRepeat),
         "similarity" => similarity_unit(cx).map(UnitResult::Similarity),
+        _ if name.starts_with("guest-") => {
+            let guest = name
+                .strip_prefix("guest-")
+                .and_then(|g| g.parse::<usize>().ok())
+                .and_then(|g| cx.scale.guests.get(g.checked_sub(1)?))
+                .ok_or_else(|| DaggerError::Config(format!("unknown study unit '{name}'")))?;
+            let spec = guest.spec.clone();
+            guest_unit(&spec, study_seed, cx).map(|g| UnitResult::Guest(Box::new(g)))
+        }
         _ => {
             let n = name
                 .strip_prefix("pilot")
@@ -212,7 +238,7 @@ pub fn run_unit(name: &str, cx: &mut UnitContext<'_>) -> Result<UnitResult, Dagg
 }
 
 /// Seeds of a study seed's flights: seed 1 keeps the numbers of a one-seed study.
-fn seeded(study_seed: u32, seed: u64) -> u64 {
+pub(super) fn seeded(study_seed: u32, seed: u64) -> u64 {
     seed + 10_000 * u64::from(study_seed.saturating_sub(1))
 }
 
@@ -283,107 +309,13 @@ fn pilot_unit(
         })
         .collect::<Result<Vec<_>, DaggerError>>()?;
     let weights = weights_dir(&dagger_dir, scale.iterations);
-    let agent = || learner.controller(&weights).map(|l| l.controller);
-    let test_spec = resolve(&scale.test_map)?;
-    let test = World::generate(&test_spec);
-    let mut tester = Tester {
-        camera: cx.camera,
-        record_dir: cx.record.then(|| cx.dir.join("recordings")),
-        on_step: cx.on_step,
-        processing: Vec::new(),
+    let agent = || -> Result<Box<dyn Controller>, DaggerError> {
+        Ok(learner.controller(&weights)?.controller)
     };
-    let flight = FlightParams::default();
-    let dt = flight.control_dt_s;
-    let alone = |seed: u64, steps: usize| EpisodeConfig {
-        seed,
-        start: Start::RiverStart,
-        on_failure: OnFailure::Stop,
-        max_time_s: Some(steps as f32 * dt - dt / 2.0),
-        measure_clearance: false,
-        ..EpisodeConfig::default()
-    };
-    let watched = |seed: u64, start: Start, steps: usize| EpisodeConfig {
-        start,
-        on_failure: OnFailure::Respawn,
-        ..alone(seed, steps)
-    };
-    let seed = |s: u64| seeded(study_seed, s);
-    let mut test_failures = Vec::new();
-    let mut trials_m = Vec::new();
-    let mut trial_path = Vec::new();
-    for t in 0..scale.trials {
-        let f = tester.fly(
-            &test,
-            &scale.test_map,
-            alone(seed(t as u64), scale.trial_steps),
-            agent()?,
-            None,
-            &format!("trial{t}"),
-        )?;
-        trials_m.push(f.metrics.distance_before_first_failure_m);
-        test_failures.extend(f.failures);
-        if t == 0 {
-            trial_path = f
-                .positions
-                .iter()
-                .step_by(5)
-                .map(|p| [p[0], p[1]])
-                .collect();
-        }
-    }
-    // The pilot watches the test flights below (takeovers count as failures).
-    let mut watched_flight = |world: &World, cfg: EpisodeConfig, id: &str| {
-        let pilot = Pilot::new(profile.clone(), cfg.seed);
-        tester.fly(world, &scale.test_map, cfg, agent()?, Some(pilot), id)
-    };
-    let mut random = Vec::new();
-    let mut commands = Vec::new();
-    for r in 0..scale.random_starts {
-        let cfg = watched(seed(100 + r as u64), Start::Random, scale.eval_steps);
-        let f = watched_flight(&test, cfg, &format!("random{r}"))?;
-        random.push(f.metrics);
-        commands.extend(f.commands);
-        test_failures.extend(f.failures);
-    }
-    let mut lights = Vec::new();
-    for light in [Light::Dark, Light::Normal, Light::Bright] {
-        let world = World::generate(&crate::world::MapSpec {
-            light,
-            ..test_spec.clone()
-        });
-        let name = format!("{light:?}").to_lowercase();
-        let mut flights = Vec::new();
-        for c in 0..scale.condition_flights {
-            let cfg = watched(seed(200 + c as u64), Start::RiverStart, scale.eval_steps);
-            let f = watched_flight(&world, cfg, &format!("light-{name}-{c}"))?;
-            flights.push(f.metrics);
-            test_failures.extend(f.failures);
-        }
-        lights.push((name, flights));
-    }
-    let mut heights = Vec::new();
-    for &h in &scale.heights_m {
-        let mut flights = Vec::new();
-        for c in 0..scale.condition_flights {
-            let mut cfg = watched(seed(300 + c as u64), Start::RiverStart, scale.eval_steps);
-            cfg.flight.height_m = h;
-            cfg.rules.leave_river_fails = true;
-            let f = watched_flight(&test, cfg, &format!("height-{h}-{c}"))?;
-            flights.push(f.metrics);
-            test_failures.extend(f.failures);
-        }
-        heights.push((h, flights));
-    }
-    let on_training = tester.fly(
-        &World::generate(&resolve(TEACH_MAP)?),
-        TEACH_MAP,
-        alone(seed(0), scale.trial_steps),
-        agent()?,
-        None,
-        "training-map",
-    )?;
-    let processing_ms = (!tester.processing.is_empty())
-        .then(|| tester.processing.iter().sum::<f32>() / tester.processing.len() as f32);
+    let test = World::generate(&resolve(&scale.test_map)?);
+    let encoder = cx.encoder;
+    let mut tester = Tester::new(cx);
+    let tests = fly_tests(scale, study_seed, &agent, &profile, &mut tester)?;
     let first_vae = scale
         .pilots()
         .into_iter()
@@ -392,7 +324,7 @@ fn pilot_unit(
         true => Some(attention_pair(
             &config,
             &dagger_dir,
-            cx.encoder,
+            encoder,
             &weights,
             &test,
             tester.camera,
@@ -407,17 +339,41 @@ fn pilot_unit(
         controller,
         budget: config.budget.clone(),
         iterations,
-        trials_m,
-        trial_path,
-        random_starts: random,
-        processing_ms,
-        lights,
-        heights,
-        training_map_m: on_training.metrics.distance_before_first_failure_m,
-        commands,
-        test_map_length_m: test.river.length_m,
-        test_failures,
+        trials_m: tests.trials_m,
+        trial_path: tests.trial_path,
+        random_starts: tests.random_starts,
+        processing_ms: tests.processing_ms,
+        lights: tests.lights,
+        heights: tests.heights,
+        training_map_m: tests.training_map_m,
+        commands: tests.commands,
+        test_map_length_m: tests.test_map_length_m,
+        test_failures: tests.test_failures,
         attention,
+    })
+}
+
+/// A user's controller through the test flights, watched by the expert.
+fn guest_unit(
+    spec: &ControllerSpec,
+    study_seed: u32,
+    cx: &mut UnitContext<'_>,
+) -> Result<GuestResult, DaggerError> {
+    let agent = || -> Result<Box<dyn Controller>, DaggerError> {
+        let loaded = spec
+            .load()
+            .map_err(|e| DaggerError::Config(format!("the guest controller {}: {e}", spec.id())))?;
+        Ok(loaded.controller)
+    };
+    let watcher = PilotProfile::expert();
+    let scale = cx.scale;
+    let mut tester = Tester::new(cx);
+    let tests = fly_tests(scale, study_seed, &agent, &watcher, &mut tester)?;
+    Ok(GuestResult {
+        controller: spec.id(),
+        spec: spec.clone(),
+        watcher: watcher.name,
+        tests,
     })
 }
 
@@ -490,100 +446,6 @@ fn attention_pair(
     })
 }
 
-/// What an evaluation flight gave.
-struct TestFlight {
-    metrics: FlightMetrics,
-    /// `(pilot, agent)` commands of the steps where both spoke, deg/s.
-    commands: Vec<[f32; 2]>,
-    /// The UAV's position at each step.
-    positions: Vec<[f32; 3]>,
-    /// Why the agent gave up, if it did.
-    gave_up: Option<String>,
-    /// Where it failed.
-    failures: Vec<FailureSpot>,
-}
-
-/// Flies evaluation flights, optionally keeping each as a recording.
-struct Tester<'a> {
-    camera: &'a mut Camera,
-    record_dir: Option<std::path::PathBuf>,
-    on_step: &'a mut (dyn FnMut() + Send),
-    processing: Vec<f32>,
-}
-
-impl Tester<'_> {
-    /// One flight of `agent` (watched by `pilot`, if any).
-    fn fly(
-        &mut self,
-        world: &World,
-        map: &str,
-        config: EpisodeConfig,
-        agent: Box<dyn Controller>,
-        pilot: Option<Pilot>,
-        id: &str,
-    ) -> Result<TestFlight, DaggerError> {
-        let name = agent.name().to_string();
-        let recording = match &self.record_dir {
-            Some(dir) => Some(RecordInto::file(
-                dir.join(format!("{id}.rrd")),
-                &name,
-                self.camera,
-                world,
-            )?),
-            None => None,
-        };
-        let mut commands = Vec::new();
-        let mut positions = Vec::new();
-        let mut failures = Vec::new();
-        let processing = &mut self.processing;
-        let on_step = &mut self.on_step;
-        let mut keep = EachStep(|s: &StepView<'_>| -> Result<(), HookError> {
-            let r = s.record;
-            positions.push(r.position);
-            for e in &r.events {
-                let (xy, tags) = match e {
-                    Event::Failure(f) => (
-                        [f.position.x, f.position.y],
-                        f.tags().iter().map(|t| t.to_string()).collect(),
-                    ),
-                    Event::Takeover => ([r.position[0], r.position[1]], vec!["takeover".into()]),
-                    _ => continue,
-                };
-                failures.push(FailureSpot {
-                    flight: id.to_string(),
-                    xy,
-                    progress_m: r.progress_m,
-                    tags,
-                });
-            }
-            processing.extend(s.agent.and_then(|a| a.processing_ms()));
-            if let (Some(p), Some(a)) = (r.pilot_dps, r.agent_dps) {
-                commands.push([p, a]);
-            }
-            on_step();
-            Ok(())
-        });
-        let mut run = FlightRun::new(world, map, config)
-            .agent(agent)
-            .sensor(&mut *self.camera)
-            .hook(&mut keep);
-        if let Some(p) = pilot {
-            run = run.pilot(p);
-        }
-        if let Some(r) = recording {
-            run = run.record(r);
-        }
-        let flown = run.run()?;
-        Ok(TestFlight {
-            metrics: flown.metrics,
-            commands,
-            positions,
-            gave_up: flown.gave_up,
-            failures,
-        })
-    }
-}
-
 /// The map the teach-and-repeat baseline is taught on (the paper's: map3, 263 m).
 pub const TEACH_MAP: &str = "map3";
 
@@ -618,12 +480,7 @@ fn teach_repeat_unit(
     )?;
     let keyframes = route.keyframes.len();
     let path: Vec<[f32; 3]> = route.keyframes.iter().map(|k| k.position).collect();
-    let mut tester = Tester {
-        camera: cx.camera,
-        record_dir: cx.record.then(|| cx.dir.join("recordings")),
-        on_step: cx.on_step,
-        processing: Vec::new(),
-    };
+    let mut tester = Tester::new(cx);
     let repeater = || Box::new(TeachRepeat::new(route.clone()));
     let on_taught = tester.fly(
         &taught,

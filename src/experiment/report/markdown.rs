@@ -249,6 +249,8 @@ pub(super) fn markdown(n: &Numbers) -> String {
         }
     }
 
+    s.push_str(&super::guests::guests_markdown(scale, &n.guests));
+
     // Fig. 18.
     let f = &n.fig18;
     let _ = writeln!(

@@ -4,6 +4,7 @@
 
 mod csv;
 mod figures;
+mod guests;
 mod markdown;
 mod numbers;
 mod paper_claims;
@@ -21,7 +22,7 @@ use super::Scale;
 use super::claims::Claim;
 use super::plot::PlotError;
 use super::scale::split_unit;
-use super::units::{PilotResult, UnitResult};
+use super::units::{GuestResult, PilotResult, UnitResult};
 use crate::files::write_atomically;
 use crate::policy::ControllerKind;
 
@@ -110,7 +111,21 @@ fn write_seed_report(
             _ => None,
         })
         .ok_or_else(|| ReportError::Missing("the similarity unit".into()))?;
-    let mut n = numbers(scale, study_seed, &pilots, teach_repeat, similarity);
+    let guests: Vec<&GuestResult> = results
+        .values()
+        .filter_map(|r| match r {
+            UnitResult::Guest(g) => Some(g.as_ref()),
+            _ => None,
+        })
+        .collect();
+    let mut n = numbers(
+        scale,
+        study_seed,
+        &pilots,
+        teach_repeat,
+        similarity,
+        &guests,
+    );
     n.claims = claims(&n, &pilots);
     write(
         dir,

@@ -4,13 +4,14 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use super::guests::TestRow;
 use super::{DIFFICULTIES, VAE};
 use crate::dagger::TrainingBudget;
 use crate::episode::{FlightMetrics, combine};
 use crate::eval::{MeanStd, mean_std, pearson, poisson_interval};
 use crate::experiment::Scale;
 use crate::experiment::claims::Claim;
-use crate::experiment::units::{PilotResult, SimilarityResult, TeachRepeatResult};
+use crate::experiment::units::{GuestResult, PilotResult, SimilarityResult, TeachRepeatResult};
 use crate::pilot::Level;
 use crate::policy::ControllerKind;
 use crate::world::resolve;
@@ -106,6 +107,9 @@ pub(super) struct Numbers {
     pub(super) fig21: Fig21,
     /// The retraining budget of each group.
     pub(super) budgets: BTreeMap<String, TrainingBudget>,
+    /// The users' controllers' test flights, after each group's best for reference (none
+    /// of the users': no rows).
+    pub(super) guests: Vec<TestRow>,
     /// The paper's claims, tested (`paper_claims::claims`, filled in last).
     pub(super) claims: Vec<Claim>,
 }
@@ -232,6 +236,7 @@ pub(super) fn numbers(
     pilots: &[&PilotResult],
     teach_repeat: TeachRepeatResult,
     similarity: SimilarityResult,
+    guests: &[&GuestResult],
 ) -> Numbers {
     let iterations: Vec<u32> = (1..=scale.iterations).collect();
     let mut fig11 = BTreeMap::new();
@@ -359,6 +364,15 @@ pub(super) fn numbers(
         ),
     ]);
     let test_map_length_m = pilots.first().map_or(0.0, |p| p.test_map_length_m);
+    let guests = match guests.is_empty() {
+        true => Vec::new(),
+        false => best
+            .values()
+            .filter_map(|n| pilots.iter().find(|p| p.pilot == *n))
+            .map(|p| TestRow::group_best(p))
+            .chain(guests.iter().map(|g| TestRow::guest(g)))
+            .collect(),
+    };
     Numbers {
         scale: scale.clone(),
         study_seed,
@@ -375,6 +389,7 @@ pub(super) fn numbers(
         pilots: rows,
         level_correlation,
         fig21: fig21(pilots),
+        guests,
         budgets: ControllerKind::LEARNED
             .iter()
             .filter_map(|c| {
