@@ -24,6 +24,10 @@ pub struct PilotArgs {
     /// Stream the flight into this recording as it is flown (.rrd).
     #[arg(long)]
     record: Option<PathBuf>,
+    /// Also show the flight in the embedded Rerun viewer, in a window beside the app, as
+    /// it is flown (it follows the --record file, or one in the temp folder).
+    #[arg(long)]
+    viewer: bool,
     /// Fly at once instead of waiting for Space.
     #[arg(long)]
     go: bool,
@@ -71,6 +75,7 @@ impl PilotArgs {
             controller: Some(controller),
             weights: None,
             record: None,
+            viewer: false,
             go: true,
             pace: 1.0,
             overlay: false,
@@ -184,6 +189,17 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
         start_paused: !args.go && args.screenshot_to.is_none() && args.steps.is_none(),
         recorded,
     };
+    // The recording the viewer beside the app follows: --record's, or a scratch one.
+    let record = match (&args.record, args.viewer) {
+        (Some(p), _) => Some(p.clone()),
+        (None, true) => {
+            Some(std::env::temp_dir().join(format!("rivernav-pilot-{}.rrd", std::process::id())))
+        }
+        (None, false) => None,
+    };
+    if let (true, Some(path)) = (args.viewer, &record) {
+        open_viewer_beside(path, size);
+    }
     let outcome = loop {
         // Re-flying: the person picks the moment first.
         let live_from = match (&origin, args.at) {
@@ -198,10 +214,15 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
             Ok(h) => h.from_step(live_from),
             Err(_) => break None,
         };
-        let recording = args
-            .record
+        let recording = record
             .as_ref()
-            .map(|p| RecordInto::file(p.clone(), &id, &mut camera, world))
+            .map(|p| {
+                let into = RecordInto::file(p.clone(), &id, &mut camera, world)?;
+                Ok::<_, rivernav::camera::CameraError>(match args.viewer {
+                    true => into.live(),
+                    false => into,
+                })
+            })
             .transpose()?;
         let mut run =
             FlightRun::new(world, &scenario.map, scenario.config.clone()).sensor(&mut *camera);
@@ -269,6 +290,26 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
         );
     }
     Ok(LiveReport { lateness, window })
+}
+
+/// Opens `rivernav view --follow PATH` in a window of its own beside the app: the embedded
+/// viewer shows each attempt as it is flown and stays open after the app closes.
+#[cfg(feature = "viewer")]
+fn open_viewer_beside(path: &std::path::Path, size: [f32; 2]) {
+    let started = std::env::current_exe().and_then(|exe| {
+        std::process::Command::new(exe)
+            .args(["view", "--follow"])
+            .arg(path)
+            .args(["--window-size", &format!("{}x{}", size[0], size[1])])
+            .stdin(std::process::Stdio::null())
+            .spawn()
+    });
+    if let Err(e) = started {
+        eprintln!(
+            "warning: cannot open the viewer beside the app ({e}); open it yourself: rivernav view --follow {}",
+            path.display()
+        );
+    }
 }
 
 /// Builds `spec`'s controller, when one is named.

@@ -17,6 +17,10 @@ pub struct ViewArgs {
     /// Window size in points, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720")]
     window_size: String,
+    /// Follow the recording while it is written (and each new attempt written to the same
+    /// path), as `rivernav pilot --viewer` opens it.
+    #[arg(long)]
+    follow: bool,
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -39,6 +43,7 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
         screenshot_to: args.screenshot_to.clone(),
         window_size: Some(window_size(&args.window_size)?),
         settle_s: None,
+        follow: args.follow,
     };
     let report = rivernav::inspect::view(&args.files, &options)?;
     if let Some(png) = &args.screenshot_to {

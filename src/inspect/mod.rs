@@ -1,6 +1,8 @@
 //! Inspecting recordings: reading them back, merging flights for comparison, and (with
 //! the `viewer` feature) the embedded Rerun viewer.
 
+#[cfg(feature = "viewer")]
+mod follow;
 mod hotspots;
 mod merge;
 mod read;

@@ -23,6 +23,9 @@ pub struct ViewOptions {
     pub window_size: Option<[f32; 2]>,
     /// Seconds to let the recording load and lay out before the screenshot (default: 4).
     pub settle_s: Option<f32>,
+    /// Follow the one file while it is written, and each new attempt written to it
+    /// (`rivernav pilot --viewer`), instead of reading finished files.
+    pub follow: bool,
 }
 
 /// The viewer could not show the recordings.
@@ -71,8 +74,15 @@ pub struct ViewReport {
 /// is written). Must be called on the main thread.
 pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, ViewError> {
     let started = Instant::now();
-    // Check every file first, so a bad one is named before any window opens.
-    for f in files {
+    if options.follow && files.len() != 1 {
+        return Err(ViewError::Viewer(format!(
+            "--follow follows one recording; {} were given",
+            files.len()
+        )));
+    }
+    // Check every file first, so a bad one is named before any window opens (a followed
+    // one may not be written yet).
+    for f in files.iter().filter(|_| !options.follow) {
         let r = Recording::read(f)?;
         if let Some(cut) = &r.truncated {
             eprintln!(
@@ -93,9 +103,17 @@ pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, View
     let (tx, rx) = log_channel(LogSource::File {
         path: files.first().cloned().unwrap_or_default(),
     });
-    for f in files {
-        for msg in read_messages(f)? {
-            tx.send(DataSourceMessage::LogMsg(msg)).ok();
+    if options.follow {
+        let path = files[0].clone();
+        std::thread::Builder::new()
+            .name("follow".into())
+            .spawn(move || super::follow::follow(path, tx))
+            .map_err(|e| ViewError::Viewer(e.to_string()))?;
+    } else {
+        for f in files {
+            for msg in read_messages(f)? {
+                tx.send(DataSourceMessage::LogMsg(msg)).ok();
+            }
         }
     }
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -24,6 +24,8 @@ const FRUSTUM_M: f32 = 8.0;
 /// Rows buffered before a bulk write (100 steps = 10 s of sim time at 10 Hz): large
 /// chunks keep files small and quick to open; a killed run loses at most its last 10 s.
 const FLUSH_ROWS: usize = 100;
+/// Steps per block when a viewer follows the file as it is written (`live`): 0.5 s.
+const LIVE_FLUSH_ROWS: usize = 5;
 
 /// A time series being buffered.
 #[derive(Default)]
@@ -70,6 +72,7 @@ pub struct FlightRecorder {
     hfov_deg: f32,
     spans: Vec<(Control, Vec<[f32; 2]>)>,
     rows: usize,
+    live: bool,
 }
 
 impl FlightRecorder {
@@ -127,6 +130,7 @@ impl FlightRecorder {
             hfov_deg,
             spans: Vec::new(),
             rows: 0,
+            live: false,
         })
     }
 
@@ -197,8 +201,18 @@ impl FlightRecorder {
             self.log_event(r, event)?;
         }
         self.rows += 1;
-        if self.rows.is_multiple_of(FLUSH_ROWS) {
+        let block = if self.live {
+            LIVE_FLUSH_ROWS
+        } else {
+            FLUSH_ROWS
+        };
+        if self.rows.is_multiple_of(block) {
             self.flush()?;
+            if self.live {
+                // Past the batcher's 5 s tick, to the file now. A sink that fails here fails
+                // again in the file's final flush, which names the file (`RecordError::Flush`).
+                let _ = self.rec.flush_async();
+            }
         }
         Ok(())
     }
@@ -267,6 +281,12 @@ impl FlightRecorder {
             )?;
         }
         Ok(())
+    }
+
+    /// Writes the flight in half-second blocks, for a viewer that follows the file as it
+    /// is written (`rivernav view --follow`), instead of 10 s ones.
+    pub fn set_live(&mut self) {
+        self.live = true;
     }
 
     /// Writes what is buffered, the whole path (coloured by who flew) and the failure markers.

@@ -38,6 +38,8 @@ pub enum RecordInto<'a> {
         topdown: Frame,
         /// The camera's horizontal field of view, deg.
         hfov_deg: f32,
+        /// Written in half-second blocks for a viewer following it (`RecordInto::live`).
+        live: bool,
     },
 }
 
@@ -55,7 +57,29 @@ impl<'a> RecordInto<'a> {
             id: id.to_string(),
             topdown: camera.topdown(world, TOPDOWN_PX)?,
             hfov_deg: camera.params().hfov_deg,
+            live: false,
         })
+    }
+
+    /// The same, written in half-second blocks so that a viewer following the file
+    /// (`rivernav view --follow`) shows the flight as it is flown.
+    pub fn live(self) -> Self {
+        match self {
+            RecordInto::File {
+                path,
+                id,
+                topdown,
+                hfov_deg,
+                ..
+            } => RecordInto::File {
+                path,
+                id,
+                topdown,
+                hfov_deg,
+                live: true,
+            },
+            stream => stream,
+        }
     }
 
     /// Starts recording a flight over `world` that shows `views`.
@@ -76,17 +100,24 @@ impl<'a> RecordInto<'a> {
                 id,
                 topdown,
                 hfov_deg,
-            } => Sink::File(FlightFile::create(
-                &path,
-                &FlightFileSpec {
-                    id: &id,
-                    views,
-                    world,
-                    topdown: Some(&topdown),
-                    meta,
-                    hfov_deg,
-                },
-            )?),
+                live,
+            } => {
+                let mut file = FlightFile::create(
+                    &path,
+                    &FlightFileSpec {
+                        id: &id,
+                        views,
+                        world,
+                        topdown: Some(&topdown),
+                        meta,
+                        hfov_deg,
+                    },
+                )?;
+                if live {
+                    file.recorder().set_live();
+                }
+                Sink::File(file)
+            }
         })
     }
 }
