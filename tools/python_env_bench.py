@@ -32,8 +32,13 @@ def rust_camera(binary: str, frames: int, views: int) -> dict:
     return json.loads(out.stdout)
 
 
+# `rivernav bench camera` renders map5; the environments fly it too, the expert's labels as
+# actions, so that both draw the same scene.
+MAP = "map5"
+
+
 def single(steps: int) -> float:
-    env = rivernav.RiverEnv(map="map1", seed=3)
+    env = rivernav.RiverEnv(map=MAP, seed=3)
     _, info = env.reset(seed=3)
     started = time.perf_counter()
     for _ in range(steps):
@@ -44,12 +49,12 @@ def single(steps: int) -> float:
 
 
 def vector(steps: int, n: int) -> float:
-    env = rivernav.VectorRiverEnv(n, map="map1", seed=3)
-    env.reset(seed=3)
-    actions = np.zeros((n, 1), dtype=np.float32)
+    env = rivernav.VectorRiverEnv(n, map=MAP, seed=3)
+    _, info = env.reset(seed=3)
     started = time.perf_counter()
     for _ in range(steps):
-        env.step(actions)
+        actions = np.asarray(info["expert_dps"], dtype=np.float32).reshape(n, 1)
+        _, _, _, _, info = env.step(actions)
     return steps * n / (time.perf_counter() - started)
 
 

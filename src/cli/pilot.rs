@@ -301,7 +301,10 @@ fn open_viewer_beside(path: &std::path::Path, size: [f32; 2]) {
             .args(["view", "--follow"])
             .arg(path)
             .args(["--window-size", &format!("{}x{}", size[0], size[1])])
+            // Its own output would hold the caller's pipes open until the viewer closes.
             .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
             .spawn()
     });
     if let Err(e) = started {
