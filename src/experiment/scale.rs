@@ -186,6 +186,11 @@ impl Scale {
     }
 }
 
+/// Seeds of a study seed's flights: seed 1 keeps the numbers of a one-seed study.
+pub(super) fn seeded(study_seed: u32, seed: u64) -> u64 {
+    seed + 10_000 * u64::from(study_seed.saturating_sub(1))
+}
+
 /// A unit's name split into its study seed (1 without a `seedS/` prefix) and the unit.
 pub fn split_unit(name: &str) -> (u32, &str) {
     name.strip_prefix("seed")

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Scale;
-use super::units::{FailureSpot, TEACH_MAP, UnitContext, seeded};
+use super::scale::seeded;
 use crate::camera::Camera;
 use crate::dagger::DaggerError;
 use crate::episode::{EpisodeConfig, Event, FlightMetrics, OnFailure, Start};
@@ -14,6 +14,22 @@ use crate::pilot::{Pilot, PilotProfile};
 use crate::policy::Controller;
 use crate::runner::{EachStep, FlightRun, HookError, RecordInto, StepView};
 use crate::world::{Light, World, resolve};
+
+/// The map the teach-and-repeat baseline is taught on (the paper's: map3, 263 m).
+pub const TEACH_MAP: &str = "map3";
+
+/// Where a test flight failed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailureSpot {
+    /// The flight (`trial0`, `random2`, `light-dark-0`, …).
+    pub flight: String,
+    /// Position, m.
+    pub xy: [f32; 2],
+    /// Progress along the river, m.
+    pub progress_m: f32,
+    /// Causes (`hard_hit`, `branch`, `in_shadow`, …) or `takeover`.
+    pub tags: Vec<String>,
+}
 
 /// What a controller's test flights measured.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -179,13 +195,17 @@ pub(super) struct Tester<'a> {
 }
 
 impl<'a> Tester<'a> {
-    /// Flies with the unit's camera and progress, recording into `DIR/recordings/` when the
-    /// study keeps recordings.
-    pub(super) fn new(cx: &'a mut UnitContext<'_>) -> Self {
+    /// Flies with `camera`, calling `on_step` after each step, keeping each flight as a
+    /// recording in `record_dir` when there is one.
+    pub(super) fn new(
+        camera: &'a mut Camera,
+        record_dir: Option<std::path::PathBuf>,
+        on_step: &'a mut (dyn FnMut() + Send),
+    ) -> Self {
         Self {
-            camera: cx.camera,
-            record_dir: cx.record.then(|| cx.dir.join("recordings")),
-            on_step: cx.on_step,
+            camera,
+            record_dir,
+            on_step,
             processing: Vec::new(),
         }
     }

@@ -11,8 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use super::Scale;
 use super::pictures::{Picture, overlay};
+use super::scale::seeded;
 use super::scale::split_unit;
-use super::test_flights::{TestFlights, Tester, fly_tests};
+use super::test_flights::{FailureSpot, TEACH_MAP, TestFlights, Tester, fly_tests};
 use crate::camera::Camera;
 use crate::dagger::{
     self, DaggerConfig, DaggerError, DataSample, Learner, Mode, RunOptions, Starts, TrainingBudget,
@@ -89,19 +90,6 @@ pub struct PilotResult {
     /// Fig. 20: the attention of this pilot's controller and of the other network trained
     /// on the same data (the first VAE pilot of a study only).
     pub attention: Option<AttentionPair>,
-}
-
-/// Where a test flight failed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FailureSpot {
-    /// The flight (`trial0`, `random2`, `light-dark-0`, …).
-    pub flight: String,
-    /// Position, m.
-    pub xy: [f32; 2],
-    /// Progress along the river, m.
-    pub progress_m: f32,
-    /// Causes (`hard_hit`, `branch`, `in_shadow`, …) or `takeover`.
-    pub tags: Vec<String>,
 }
 
 /// Fig. 20: where two networks trained from the same pilot's data look.
@@ -237,11 +225,6 @@ pub fn run_unit(name: &str, cx: &mut UnitContext<'_>) -> Result<UnitResult, Dagg
     }
 }
 
-/// Seeds of a study seed's flights: seed 1 keeps the numbers of a one-seed study.
-pub(super) fn seeded(study_seed: u32, seed: u64) -> u64 {
-    seed + 10_000 * u64::from(study_seed.saturating_sub(1))
-}
-
 fn pilot_unit(
     n: u32,
     study_seed: u32,
@@ -314,7 +297,11 @@ fn pilot_unit(
     };
     let test = World::generate(&resolve(&scale.test_map)?);
     let encoder = cx.encoder;
-    let mut tester = Tester::new(cx);
+    let mut tester = Tester::new(
+        cx.camera,
+        cx.record.then(|| cx.dir.join("recordings")),
+        cx.on_step,
+    );
     let tests = fly_tests(scale, study_seed, &agent, &profile, &mut tester)?;
     let first_vae = scale
         .pilots()
@@ -367,7 +354,11 @@ fn guest_unit(
     };
     let watcher = PilotProfile::expert();
     let scale = cx.scale;
-    let mut tester = Tester::new(cx);
+    let mut tester = Tester::new(
+        cx.camera,
+        cx.record.then(|| cx.dir.join("recordings")),
+        cx.on_step,
+    );
     let tests = fly_tests(scale, study_seed, &agent, &watcher, &mut tester)?;
     Ok(GuestResult {
         controller: spec.id(),
@@ -446,9 +437,6 @@ fn attention_pair(
     })
 }
 
-/// The map the teach-and-repeat baseline is taught on (the paper's: map3, 263 m).
-pub const TEACH_MAP: &str = "map3";
-
 fn teach_repeat_unit(
     study_seed: u32,
     cx: &mut UnitContext<'_>,
@@ -480,7 +468,11 @@ fn teach_repeat_unit(
     )?;
     let keyframes = route.keyframes.len();
     let path: Vec<[f32; 3]> = route.keyframes.iter().map(|k| k.position).collect();
-    let mut tester = Tester::new(cx);
+    let mut tester = Tester::new(
+        cx.camera,
+        cx.record.then(|| cx.dir.join("recordings")),
+        cx.on_step,
+    );
     let repeater = || Box::new(TeachRepeat::new(route.clone()));
     let on_taught = tester.fly(
         &taught,

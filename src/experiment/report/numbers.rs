@@ -4,7 +4,6 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::guests::TestRow;
 use super::{DIFFICULTIES, VAE};
 use crate::dagger::TrainingBudget;
 use crate::episode::{FlightMetrics, combine};
@@ -50,6 +49,82 @@ impl Counted {
             self.per_failure_m,
             self.failures,
             self.ci90_m[0].unwrap_or(0.0)
+        )
+    }
+}
+
+/// One controller's test flights, summarised as the report's tables show them.
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct TestRow {
+    /// The controller (`green_bank`, or `vae p11` for a group's best).
+    pub(super) controller: String,
+    /// A user's controller (else a group's best, for reference).
+    pub(super) guest: bool,
+    /// Fig. 12: distance before the first failure from the test map's start, m.
+    pub(super) trials_m: MeanStd,
+    /// Fig. 13: failures over the random-start flights.
+    pub(super) random_starts: Counted,
+    /// Fig. 16: failures per light.
+    pub(super) lights: Vec<(String, Counted)>,
+    /// Fig. 17: failures per height.
+    pub(super) heights: Vec<(f32, Counted)>,
+    /// Fig. 18: distance before the first failure on the training map, m.
+    pub(super) training_map_m: f32,
+    /// Table 4: ms per frame.
+    pub(super) processing_ms: Option<f32>,
+}
+
+impl TestRow {
+    #[allow(clippy::too_many_arguments)]
+    fn of(
+        controller: String,
+        guest: bool,
+        trials_m: &[f32],
+        random_starts: &[FlightMetrics],
+        lights: &[(String, Vec<FlightMetrics>)],
+        heights: &[(f32, Vec<FlightMetrics>)],
+        training_map_m: f32,
+        processing_ms: Option<f32>,
+    ) -> Self {
+        Self {
+            controller,
+            guest,
+            trials_m: mean_std(&values(trials_m)),
+            random_starts: Counted::of(random_starts),
+            lights: lights
+                .iter()
+                .map(|(l, m)| (l.clone(), Counted::of(m)))
+                .collect(),
+            heights: heights.iter().map(|(h, m)| (*h, Counted::of(m))).collect(),
+            training_map_m,
+            processing_ms,
+        }
+    }
+
+    pub(super) fn guest(g: &GuestResult) -> Self {
+        let t = &g.tests;
+        Self::of(
+            g.controller.clone(),
+            true,
+            &t.trials_m,
+            &t.random_starts,
+            &t.lights,
+            &t.heights,
+            t.training_map_m,
+            t.processing_ms,
+        )
+    }
+
+    pub(super) fn group_best(p: &PilotResult) -> Self {
+        Self::of(
+            format!("{} p{} (best of its group)", p.controller.name(), p.pilot),
+            false,
+            &p.trials_m,
+            &p.random_starts,
+            &p.lights,
+            &p.heights,
+            p.training_map_m,
+            p.processing_ms,
         )
     }
 }
