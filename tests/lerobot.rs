@@ -2,6 +2,8 @@
 //! rules are checked by `tests/lerobot_check.py` (pyarrow), and the folder is opened by
 //! Rerun's own LeRobot reader (what its importer runs).
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -12,35 +14,18 @@ use rivernav::dagger::{LeRobotError, export_lerobot};
 use rivernav::observation::Frame;
 use rivernav::pilot::Control;
 
-fn rivernav(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .output()
-        .unwrap();
-    let text =
-        String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr);
-    (out.status.success(), text)
-}
+use common::{python_with, rivernav};
 
-/// The Python with pyarrow: `RIVERNAV_PYTHON` (`.ci/run` sets it), else `python3`.
-fn python() -> String {
-    let py = std::env::var("RIVERNAV_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import pyarrow"])
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        ok,
-        "the LeRobot check needs pyarrow: `{py} -m pip install pyarrow`, or set RIVERNAV_PYTHON to a Python that has it (.ci/run does)"
-    );
-    py
+/// `rivernav ARGS`: whether it succeeded, and what it printed (stdout, then stderr).
+fn cli(args: &[&str]) -> (bool, String) {
+    let (ok, out, err) = rivernav(args);
+    (ok, out + &err)
 }
 
 /// Runs LeRobot's schema rules over `dir`; returns the checker's output.
 fn lerobot_check(dir: &Path) -> String {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/lerobot_check.py");
-    let out = Command::new(python())
+    let out = Command::new(python_with("pyarrow"))
         .arg(script)
         .arg(dir)
         .output()
@@ -79,7 +64,7 @@ fn a_dagger_run_exports_as_a_lerobot_data_set_that_lerobot_rules_and_rerun_accep
     let run = dir.path().join("run");
     let run_s = run.display().to_string();
     // A beginner on the hard maps: the agent needs takeovers in iteration 1.
-    let (ok, text) = rivernav(&[
+    let (ok, text) = cli(&[
         "dagger",
         "--controller",
         "e2e",
@@ -101,7 +86,7 @@ fn a_dagger_run_exports_as_a_lerobot_data_set_that_lerobot_rules_and_rerun_accep
     assert!(ok, "{text}");
     let out = dir.path().join("lerobot");
     let out_s = out.display().to_string();
-    let (ok, text) = rivernav(&["export-lerobot", &run_s, "--out", &out_s]);
+    let (ok, text) = cli(&["export-lerobot", &run_s, "--out", &out_s]);
     assert!(ok, "{text}");
     assert!(text.contains("LeRobot v3.0"), "{text}");
 
@@ -138,7 +123,7 @@ fn a_dagger_run_exports_as_a_lerobot_data_set_that_lerobot_rules_and_rerun_accep
     }
 
     // A second export into the now full folder is refused, and the first stays whole.
-    let (ok, text) = rivernav(&["export-lerobot", &run_s, "--out", &out_s]);
+    let (ok, text) = cli(&["export-lerobot", &run_s, "--out", &out_s]);
     assert!(!ok && text.contains("not empty"), "{text}");
     assert!(lerobot_check(&out).contains("ok:"));
 }

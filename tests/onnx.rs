@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::rivernav;
+use common::{python_with, rivernav};
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -407,21 +407,6 @@ fn an_onnx_model_flies_compares_beside_vae_and_gates_ci_from_the_command_line() 
     );
 }
 
-/// The Python that runs the example trainer: `RIVERNAV_PYTHON` (`.ci/run` sets it), else
-/// `python3`; it must have numpy and onnx.
-fn python() -> String {
-    let py = std::env::var("RIVERNAV_PYTHON").unwrap_or_else(|_| "python3".into());
-    let ok = Command::new(&py)
-        .args(["-c", "import numpy, onnx"])
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        ok,
-        "the example trainer needs numpy and onnx: `{py} -m pip install numpy onnx`, or set RIVERNAV_PYTHON to a Python that has them (.ci/run does)"
-    );
-    py
-}
-
 fn dagger_args<'a>(out: &'a str, trainer: &'a str) -> Vec<&'a str> {
     vec![
         "dagger",
@@ -452,7 +437,7 @@ fn dagger_args<'a>(out: &'a str, trainer: &'a str) -> Vec<&'a str> {
 
 #[test]
 fn dagger_with_the_example_trainer_runs_three_iterations_and_resumes_after_a_kill() {
-    let py = python();
+    let py = python_with("numpy, onnx");
     let dir = tempfile::tempdir().unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/onnx/train.py");
     let trainer = format!("'{py}' '{}' {{dataset}} {{out}}", script.display());

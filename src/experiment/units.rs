@@ -13,7 +13,7 @@ use super::Scale;
 use super::pictures::{Picture, overlay};
 use super::scale::seeded;
 use super::scale::split_unit;
-use super::test_flights::{FailureSpot, TEACH_MAP, TestFlights, Tester, fly_tests};
+use super::test_flights::{TEACH_MAP, TestFlights, Tester, fly_tests};
 use crate::camera::Camera;
 use crate::dagger::{
     self, DaggerConfig, DaggerError, DataSample, Learner, Mode, RunOptions, Starts, TrainingBudget,
@@ -65,28 +65,9 @@ pub struct PilotResult {
     pub budget: TrainingBudget,
     /// The training study (Fig. 11, Table 3).
     pub iterations: Vec<IterationResult>,
-    /// Fig. 12: distance before the first crash, per trial from the test map's start, m.
-    pub trials_m: Vec<f32>,
-    /// Fig. 12: the first trial's path on the test map, every fifth step, `[x, y]` m (Fig. 10).
-    pub trial_path: Vec<[f32; 2]>,
-    /// Fig. 13: flights from random starts, the pilot watching (takeovers are failures).
-    pub random_starts: Vec<FlightMetrics>,
-    /// Table 4: mean processing time per frame over the test flights, ms.
-    pub processing_ms: Option<f32>,
-    /// Fig. 16: the test map under each light, the pilot watching: one entry per flight.
-    pub lights: Vec<(String, Vec<FlightMetrics>)>,
-    /// Fig. 17: the test map at each height, leaving the river counted as a failure: one
-    /// entry per flight.
-    pub heights: Vec<(f32, Vec<FlightMetrics>)>,
-    /// Fig. 18: distance before the first crash on the teach-and-repeat map (`TEACH_MAP`)
-    /// from its start, m.
-    pub training_map_m: f32,
-    /// Fig. 19: `(pilot, model)` commands over the random-start flights, deg/s.
-    pub commands: Vec<[f32; 2]>,
-    /// The test map's river length, m.
-    pub test_map_length_m: f32,
-    /// Fig. 21: where the test flights on the test map failed (crashes and takeovers).
-    pub test_failures: Vec<FailureSpot>,
+    /// Its controller's test flights (Fig. 10, 12, 13, 16–19, 21, Table 4).
+    #[serde(flatten)]
+    pub tests: TestFlights,
     /// Fig. 20: the attention of this pilot's controller and of the other network trained
     /// on the same data (the first VAE pilot of a study only).
     pub attention: Option<AttentionPair>,
@@ -326,16 +307,7 @@ fn pilot_unit(
         controller,
         budget: config.budget.clone(),
         iterations,
-        trials_m: tests.trials_m,
-        trial_path: tests.trial_path,
-        random_starts: tests.random_starts,
-        processing_ms: tests.processing_ms,
-        lights: tests.lights,
-        heights: tests.heights,
-        training_map_m: tests.training_map_m,
-        commands: tests.commands,
-        test_map_length_m: tests.test_map_length_m,
-        test_failures: tests.test_failures,
+        tests,
         attention,
     })
 }

@@ -108,3 +108,19 @@ pub fn rivernav(args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// The Python the tests run: `RIVERNAV_PYTHON` (`.ci/run` sets it), else `python3`; it must
+/// import `modules` (e.g. `"numpy, onnx"`), else the test fails saying how to get them.
+pub fn python_with(modules: &str) -> String {
+    let py = std::env::var("RIVERNAV_PYTHON").unwrap_or_else(|_| "python3".into());
+    let ok = Command::new(&py)
+        .args(["-c", &format!("import {modules}")])
+        .status()
+        .is_ok_and(|s| s.success());
+    let pip = modules.replace(',', "");
+    assert!(
+        ok,
+        "this test needs the Python packages {modules}: `{py} -m pip install {pip}`, or set RIVERNAV_PYTHON to a Python that has them (.ci/run does)"
+    );
+    py
+}

@@ -210,7 +210,7 @@ pub(super) fn draw(dir: &Path, n: &Numbers, pilots: &[&PilotResult]) -> Result<(
             let group = by_group(pilots, *c);
             let all: Vec<[f32; 2]> = group
                 .iter()
-                .flat_map(|p| p.commands.iter().copied())
+                .flat_map(|p| p.tests.commands.iter().copied())
                 .collect();
             (
                 format!("{} group", c.name()),
@@ -283,9 +283,9 @@ pub(super) fn draw_maps(
         .filter_map(|(c, p)| {
             let pilot = pilots.iter().find(|x| x.pilot == *p)?;
             Some(Track {
-                name: format!("{c} (pilot {p}), {:.0} m", pilot.trials_m.first()?),
+                name: format!("{c} (pilot {p}), {:.0} m", pilot.tests.trials_m.first()?),
                 colour: controller_colour(c),
-                points: pilot.trial_path.clone(),
+                points: pilot.tests.trial_path.clone(),
                 dots: false,
             })
         })
@@ -301,7 +301,7 @@ pub(super) fn draw_maps(
     )?;
     let mut by_cause: BTreeMap<String, Vec<[f32; 2]>> = BTreeMap::new();
     for p in pilots {
-        for f in &p.test_failures {
+        for f in &p.tests.test_failures {
             let cause = f.tags.first().cloned().unwrap_or_default();
             by_cause.entry(cause).or_default().push(f.xy);
         }

@@ -3,6 +3,7 @@
 
 use std::fmt::Write as _;
 
+use super::markdown::condition_columns;
 use super::numbers::{Counted, TestRow};
 use crate::experiment::Scale;
 
@@ -17,16 +18,10 @@ pub(super) fn guests_markdown(scale: &Scale, rows: &[TestRow]) -> String {
         "## Your controllers\n\nFlown as given (not trained) through the same test flights as the groups' controllers, from the same seeds, the expert watching where the protocol has a pilot watch (a takeover counts as a failure). Fig. 12: distance before the first failure from {}'s start (mean ± std over {} trial(s)); Fig. 13: distance per failure from random starts; Fig. 16, 17: distance per failure, failures and 90 % interval per light and height; Fig. 18: distance before the first failure on the training map.\n",
         scale.test_map, scale.trials
     );
+    let (columns, rule) = condition_columns(scale);
     let _ = writeln!(
         s,
-        "| controller | Fig. 12 (m) | Fig. 13 (m) | dark | normal | bright | {} | Fig. 18 (m) | ms per frame |\n|---|---|---|---|---|---|{}---|---|",
-        scale
-            .heights_m
-            .iter()
-            .map(|h| format!("{h} m"))
-            .collect::<Vec<_>>()
-            .join(" | "),
-        "---|".repeat(scale.heights_m.len())
+        "| controller | Fig. 12 (m) | Fig. 13 (m) | {columns} | Fig. 18 (m) | ms per frame |\n|---|---|---|{rule}---|---|"
     );
     for r in rows {
         let cells = |v: Vec<&Counted>| v.iter().map(|c| c.cell()).collect::<Vec<_>>().join(" | ");

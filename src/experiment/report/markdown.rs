@@ -59,6 +59,13 @@ pub(super) fn claim_block(s: &mut String, c: &Claim) {
     s.push('\n');
 }
 
+/// The columns of the lights and heights (Fig. 16, 17) of `scale`, and their rule.
+pub(super) fn condition_columns(scale: &Scale) -> (String, String) {
+    let heights: Vec<String> = scale.heights_m.iter().map(|h| format!("{h} m")).collect();
+    let columns = format!("dark | normal | bright | {}", heights.join(" | "));
+    (columns, "---|".repeat(3 + heights.len()))
+}
+
 pub(super) fn claim<'a>(n: &'a Numbers, id: &str) -> Option<&'a Claim> {
     n.claims.iter().find(|c| c.id == id)
 }
@@ -211,17 +218,8 @@ pub(super) fn markdown(n: &Numbers) -> String {
         scale.eval_steps as f32 * 0.2,
         scale.test_map,
     );
-    let _ = writeln!(
-        s,
-        "| controller | dark | normal | bright | {} |\n|---|---|---|---|{}",
-        scale
-            .heights_m
-            .iter()
-            .map(|h| format!("{h} m"))
-            .collect::<Vec<_>>()
-            .join(" | "),
-        "---|".repeat(scale.heights_m.len())
-    );
+    let (columns, rule) = condition_columns(scale);
+    let _ = writeln!(s, "| controller | {columns} |\n|---|{rule}");
     for (c, v) in &n.fig16 {
         let heights = n.fig17.get(c).map_or(String::new(), |h| {
             h.iter()
@@ -248,8 +246,6 @@ pub(super) fn markdown(n: &Numbers) -> String {
             claim_block(&mut s, c);
         }
     }
-
-    s.push_str(&super::guests::guests_markdown(scale, &n.guests));
 
     // Fig. 18.
     let f = &n.fig18;

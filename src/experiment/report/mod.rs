@@ -11,6 +11,7 @@ mod paper_claims;
 
 use csv::write_csvs;
 use figures::draw;
+use guests::guests_markdown;
 use markdown::{markdown, stability_markdown};
 use numbers::numbers;
 use paper_claims::claims;
@@ -141,7 +142,7 @@ fn write_seed_report(
     }
     write_csvs(dir, &n)?;
     draw(dir, &n, &pilots)?;
-    let md = markdown(&n);
+    let md = markdown(&n) + &guests_markdown(scale, &n.guests);
     Ok((write(out, "REPORT.md", md.as_bytes())?, n.claims))
 }
 

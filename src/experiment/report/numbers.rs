@@ -9,6 +9,7 @@ use crate::dagger::TrainingBudget;
 use crate::episode::{FlightMetrics, combine};
 use crate::eval::{MeanStd, mean_std, pearson, poisson_interval};
 use crate::experiment::Scale;
+use crate::experiment::TestFlights;
 use crate::experiment::claims::Claim;
 use crate::experiment::units::{GuestResult, PilotResult, SimilarityResult, TeachRepeatResult};
 use crate::pilot::Level;
@@ -75,57 +76,34 @@ pub(super) struct TestRow {
 }
 
 impl TestRow {
-    #[allow(clippy::too_many_arguments)]
-    fn of(
-        controller: String,
-        guest: bool,
-        trials_m: &[f32],
-        random_starts: &[FlightMetrics],
-        lights: &[(String, Vec<FlightMetrics>)],
-        heights: &[(f32, Vec<FlightMetrics>)],
-        training_map_m: f32,
-        processing_ms: Option<f32>,
-    ) -> Self {
+    fn of(controller: String, guest: bool, t: &TestFlights) -> Self {
         Self {
             controller,
             guest,
-            trials_m: mean_std(&values(trials_m)),
-            random_starts: Counted::of(random_starts),
-            lights: lights
+            trials_m: mean_std(&values(&t.trials_m)),
+            random_starts: Counted::of(&t.random_starts),
+            lights: t
+                .lights
                 .iter()
                 .map(|(l, m)| (l.clone(), Counted::of(m)))
                 .collect(),
-            heights: heights.iter().map(|(h, m)| (*h, Counted::of(m))).collect(),
-            training_map_m,
-            processing_ms,
+            heights: t
+                .heights
+                .iter()
+                .map(|(h, m)| (*h, Counted::of(m)))
+                .collect(),
+            training_map_m: t.training_map_m,
+            processing_ms: t.processing_ms,
         }
     }
 
     pub(super) fn guest(g: &GuestResult) -> Self {
-        let t = &g.tests;
-        Self::of(
-            g.controller.clone(),
-            true,
-            &t.trials_m,
-            &t.random_starts,
-            &t.lights,
-            &t.heights,
-            t.training_map_m,
-            t.processing_ms,
-        )
+        Self::of(g.controller.clone(), true, &g.tests)
     }
 
     pub(super) fn group_best(p: &PilotResult) -> Self {
-        Self::of(
-            format!("{} p{} (best of its group)", p.controller.name(), p.pilot),
-            false,
-            &p.trials_m,
-            &p.random_starts,
-            &p.lights,
-            &p.heights,
-            p.training_map_m,
-            p.processing_ms,
-        )
+        let name = format!("{} p{} (best of its group)", p.controller.name(), p.pilot);
+        Self::of(name, false, &p.tests)
     }
 }
 
@@ -206,7 +184,7 @@ pub(super) fn fig21(pilots: &[&PilotResult]) -> Fig21 {
     let mut by_group: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
     let mut stretches: BTreeMap<i64, (usize, BTreeMap<String, usize>)> = BTreeMap::new();
     for p in pilots {
-        for f in &p.test_failures {
+        for f in &p.tests.test_failures {
             let cause = f.tags.first().cloned().unwrap_or_default();
             *by_group
                 .entry(p.controller.name().into())
@@ -252,7 +230,7 @@ pub(super) fn values(v: &[f32]) -> Vec<f64> {
 
 /// Distance before the first failure over the pilot's trials on the test map (Fig. 12), m.
 pub(super) fn trials(p: &PilotResult) -> MeanStd {
-    mean_std(&values(&p.trials_m))
+    mean_std(&values(&p.tests.trials_m))
 }
 
 pub(super) fn by_group<'a>(pilots: &[&'a PilotResult], c: ControllerKind) -> Vec<&'a PilotResult> {
@@ -331,7 +309,7 @@ pub(super) fn numbers(
     fig12.sort_by(|a, b| b.1.mean.total_cmp(&a.1.mean).then(a.0.cmp(&b.0)));
     let mut fig13: Vec<(String, Counted)> = pilots
         .iter()
-        .map(|p| (label(p), Counted::of(&p.random_starts)))
+        .map(|p| (label(p), Counted::of(&p.tests.random_starts)))
         .collect();
     fig13.sort_by(|a, b| {
         b.1.per_failure_m
@@ -349,7 +327,7 @@ pub(super) fn numbers(
             mean_std(
                 &group
                     .iter()
-                    .filter_map(|p| p.processing_ms.map(f64::from))
+                    .filter_map(|p| p.tests.processing_ms.map(f64::from))
                     .collect::<Vec<_>>(),
             ),
         );
@@ -369,14 +347,16 @@ pub(super) fn numbers(
             best.insert(c.name().to_string(), b.pilot);
             fig16.insert(
                 c.name().to_string(),
-                b.lights
+                b.tests
+                    .lights
                     .iter()
                     .map(|(l, m)| (l.clone(), Counted::of(m)))
                     .collect(),
             );
             fig17.insert(
                 c.name().to_string(),
-                b.heights
+                b.tests
+                    .heights
                     .iter()
                     .map(|(h, m)| (*h, Counted::of(m)))
                     .collect(),
@@ -388,7 +368,7 @@ pub(super) fn numbers(
         .and_then(|n| pilots.iter().find(|p| p.pilot == *n));
     let fig18 = Fig18 {
         vae_pilot: vae_best.map(|p| p.pilot),
-        vae_training_map_m: vae_best.map(|p| p.training_map_m),
+        vae_training_map_m: vae_best.map(|p| p.tests.training_map_m),
         vae_test_map_m: vae_best.map(|p| trials(p).mean),
         teach_repeat,
     };
@@ -400,7 +380,7 @@ pub(super) fn numbers(
             controller: p.controller.name().into(),
             roughness_dps: p.iterations.iter().map(|i| i.label_roughness_dps).collect(),
             trial_mean_m: trials(p).mean,
-            per_failure_m: Counted::of(&p.random_starts).per_failure_m,
+            per_failure_m: Counted::of(&p.tests.random_starts).per_failure_m,
             reaction_delay_s: p.profile.reaction_delay_s,
             sight_range_m: p.profile.sight.range_m,
             half_fov_deg: p.profile.sight.half_fov_deg,
@@ -438,7 +418,7 @@ pub(super) fn numbers(
             correlate(rows.iter().map(|r| r.per_failure_m).collect()),
         ),
     ]);
-    let test_map_length_m = pilots.first().map_or(0.0, |p| p.test_map_length_m);
+    let test_map_length_m = pilots.first().map_or(0.0, |p| p.tests.test_map_length_m);
     let guests = match guests.is_empty() {
         true => Vec::new(),
         false => best

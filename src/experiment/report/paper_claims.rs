@@ -73,8 +73,9 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         "the intervention rate in [hard] maps are higher than in the easy and medium maps",
         parts,
     ));
-    let trial_samples =
-        |g: &[&PilotResult]| -> Vec<f64> { g.iter().flat_map(|p| values(&p.trials_m)).collect() };
+    let trial_samples = |g: &[&PilotResult]| -> Vec<f64> {
+        g.iter().flat_map(|p| values(&p.tests.trials_m)).collect()
+    };
     let reach = scale.trial_steps as f32 * 0.2;
     let ceiling = (reach < 0.95 * n.test_map_length_m).then(|| {
         format!(
@@ -128,7 +129,7 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     out.push(c);
     let flights = |g: &[&PilotResult]| -> Vec<f64> {
         g.iter()
-            .flat_map(|p| per_failure(&p.random_starts))
+            .flat_map(|p| per_failure(&p.tests.random_starts))
             .collect()
     };
     out.push(Claim::new(
@@ -142,7 +143,7 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     ));
     let ms = |g: &[&PilotResult]| -> Vec<f64> {
         g.iter()
-            .filter_map(|p| p.processing_ms.map(f64::from))
+            .filter_map(|p| p.tests.processing_ms.map(f64::from))
             .collect()
     };
     out.push(
@@ -161,7 +162,8 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     let condition = |g: &[&PilotResult], light: &str| -> Vec<f64> {
         g.iter()
             .flat_map(|p| {
-                p.lights
+                p.tests
+                    .lights
                     .iter()
                     .filter(|(l, _)| l == light)
                     .flat_map(|(_, f)| per_failure(f))
@@ -192,7 +194,8 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     let at_height = |g: &[&PilotResult], h: f32| -> Vec<f64> {
         g.iter()
             .flat_map(|p| {
-                p.heights
+                p.tests
+                    .heights
                     .iter()
                     .filter(|(x, _)| (*x - h).abs() < 1e-3)
                     .flat_map(|(_, f)| per_failure(f))
