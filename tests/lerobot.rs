@@ -141,6 +141,7 @@ fn sample(map: &str, iteration: u32, step: u64, flown_by: Control) -> DataSample
             flown_by,
             label_dps: step as f32 - 10.0,
             agent_dps: (iteration > 0).then_some(7.5),
+            respawned: false,
         },
         image: Frame {
             width: 64,

@@ -248,6 +248,8 @@ impl Sim {
                 },
                 label_dps: label_dps as f32,
                 agent_dps: agent_dps.map(|a| a as f32),
+                // A Python flight ends at a failure (the environment terminates).
+                respawned: false,
             },
             image: network_input(frame),
             features: Vec::new(),

@@ -166,7 +166,18 @@ pub fn demo(args: &DemoArgs) -> anyhow::Result<()> {
     let mut controllers = ControllerKind::LEARNED
         .map(ControllerSpec::shipped)
         .to_vec();
-    controllers.extend(args.controller.iter().cloned());
+    for c in &args.controller {
+        // Refused before anything flies: a model that cannot load, or a name taken.
+        c.load()?;
+        if controllers.iter().any(|o| o.id() == c.id()) {
+            bail!(
+                "--controller {}: the demo already flies a controller named '{}'; rename the model file",
+                c.id(),
+                c.id()
+            );
+        }
+        controllers.push(c.clone());
+    }
     let flown = fly_comparison(&scenario, &controllers, &args.out, false)?;
     for f in &flown {
         print_summary(f, &scenario.map);

@@ -198,6 +198,9 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
         (None, false) => None,
     };
     if let (true, Some(path)) = (args.viewer, &record) {
+        if args.record.is_none() {
+            eprintln!("the viewer beside the app follows {}", path.display());
+        }
         open_viewer_beside(path, size);
     }
     let outcome = loop {
@@ -296,17 +299,24 @@ pub fn session(args: &PilotArgs) -> anyhow::Result<LiveReport> {
 /// viewer shows each attempt as it is flown and stays open after the app closes.
 #[cfg(feature = "viewer")]
 fn open_viewer_beside(path: &std::path::Path, size: [f32; 2]) {
-    let started = std::env::current_exe().and_then(|exe| {
+    // Its output goes to a log of its own: on the caller's pipes it would hold them open
+    // until the viewer closes.
+    let log = std::env::temp_dir().join(format!("rivernav-viewer-{}.log", std::process::id()));
+    let started = std::fs::File::create(&log).and_then(|out| {
+        let err = out.try_clone()?;
+        let exe = std::env::current_exe()?;
         std::process::Command::new(exe)
             .args(["view", "--follow"])
             .arg(path)
             .args(["--window-size", &format!("{}x{}", size[0], size[1])])
-            // Its own output would hold the caller's pipes open until the viewer closes.
             .stdin(std::process::Stdio::null())
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
+            .stdout(out)
+            .stderr(err)
             .spawn()
     });
+    if started.is_ok() {
+        eprintln!("the viewer's messages: {}", log.display());
+    }
     if let Err(e) = started {
         eprintln!(
             "warning: cannot open the viewer beside the app ({e}); open it yourself: rivernav view --follow {}",

@@ -49,6 +49,10 @@ pub struct SampleMeta {
     pub label_dps: f32,
     /// The agent's command, when an agent flew or was watched, deg/s.
     pub agent_dps: Option<f32>,
+    /// The UAV failed at this step and was put back on the river: the next sample starts
+    /// a new stretch of flight.
+    #[serde(default)]
+    pub respawned: bool,
 }
 
 /// One training sample: where it came from, what the network sees, and the features.
@@ -312,6 +316,7 @@ mod tests {
                 flown_by: Control::Pilot,
                 label_dps: -3.5,
                 agent_dps: Some(20.0),
+                respawned: false,
             },
             image: Frame {
                 width: 64,

@@ -1,8 +1,9 @@
 //! A DAgger run's data set as a LeRobot v3.0 data set (`rivernav export-lerobot RUN --out
 //! DIR`), so that LeRobot trains on it and Rerun's LeRobot importer opens it.
 //!
-//! An episode is one contiguous stretch of steps of one flight: a whole demonstration in
-//! iteration 0, one takeover segment in intervention mode. Its frames are the 64×64 network
+//! An episode is one contiguous stretch of steps of one flight, up to a respawn: a whole
+//! demonstration in iteration 0, one takeover segment in intervention mode, a whole flight
+//! in classic mode. Its frames are the 64×64 network
 //! inputs (as PNG inside the Parquet files, LeRobot's `image` dtype), the state (position
 //! and heading), the action (the pilot's yaw rate: the label), the agent's command, who
 //! flew, and the iteration. One task per map. The format is described in `docs/dataset.md`.
@@ -70,11 +71,27 @@ pub enum LeRobotError {
         /// The run folder.
         run: PathBuf,
     },
-    /// The output folder already holds something.
-    #[error("{}: the folder is not empty; export into a new or empty folder (nothing was written)", dir.display())]
+    /// The output folder already holds something (or is a file).
+    #[error("{}: {what}; export into a new or empty folder (nothing was written)", dir.display())]
     NotEmpty {
         /// The output folder.
         dir: PathBuf,
+        /// What is there.
+        what: &'static str,
+    },
+    /// The run's data set holds no samples.
+    #[error("{}: the data set holds no samples, and a LeRobot data set needs at least one episode", run.display())]
+    Empty {
+        /// The run folder.
+        run: PathBuf,
+    },
+    /// A folder of the data set cannot be read.
+    #[error("cannot read '{}': {source}", path.display())]
+    Read {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
     },
     /// A chunk of the data set is damaged.
     #[error(transparent)]
@@ -105,12 +122,34 @@ pub fn export_lerobot(
     out: &Path,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<LeRobotSummary, LeRobotError> {
-    if fs::read_dir(out).is_ok_and(|mut d| d.next().is_some()) || out.is_file() {
+    export_in_files_of(run, out, DATA_FILE_MB << 20, progress)
+}
+
+/// `export_lerobot`, closing a data file after the episode that takes it past `file_bytes`.
+fn export_in_files_of(
+    run: &Path,
+    out: &Path,
+    file_bytes: usize,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<LeRobotSummary, LeRobotError> {
+    let occupied = match out.is_file() {
+        true => Some("a file is in the way"),
+        false => fs::read_dir(out)
+            .is_ok_and(|mut d| d.next().is_some())
+            .then_some("the folder is not empty"),
+    };
+    if let Some(what) = occupied {
         return Err(LeRobotError::NotEmpty {
             dir: out.to_path_buf(),
+            what,
         });
     }
     let samples = read_run(run)?;
+    if samples.is_empty() {
+        return Err(LeRobotError::Empty {
+            run: run.to_path_buf(),
+        });
+    }
     let mut tasks: Vec<String> = Vec::new();
     let episodes = split_episodes(&samples, &mut tasks);
     let building = partial_path(out);
@@ -118,7 +157,7 @@ pub fn export_lerobot(
         // Left by an export that was killed; it was never a data set.
         fs::remove_dir_all(&building).map_err(FileError::io(&building, "remove"))?;
     }
-    let data_files = write_data(&building, &episodes, progress)?;
+    let data_files = write_data(&building, &episodes, file_bytes, progress)?;
     write_episodes(&building, &episodes, &data_files)?;
     write_tasks(&building, &tasks)?;
     let frames = samples.len();
@@ -146,17 +185,29 @@ fn read_run(run: &Path) -> Result<Vec<DataSample>, LeRobotError> {
     let no_dataset = || LeRobotError::NoDataset {
         run: run.to_path_buf(),
     };
+    let read = |path: &Path| {
+        let unreadable = |source| LeRobotError::Read {
+            path: path.to_path_buf(),
+            source,
+        };
+        fs::read_dir(path)
+            .map_err(unreadable)?
+            .map(|e| e.map(|e| e.path()).map_err(unreadable))
+            .collect::<Result<Vec<PathBuf>, LeRobotError>>()
+    };
+    if !dir.is_dir() {
+        return Err(no_dataset());
+    }
     let mut chunks: BTreeMap<(u32, String), PathBuf> = BTreeMap::new();
-    for entry in fs::read_dir(&dir).map_err(|_| no_dataset())?.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
+    for folder in read(&dir)? {
+        let name = folder.file_name().unwrap_or_default().to_string_lossy();
         let Some(k) = name
             .strip_prefix("iter-")
             .and_then(|k| k.parse::<u32>().ok())
         else {
             continue;
         };
-        for file in fs::read_dir(entry.path()).into_iter().flatten().flatten() {
-            let path = file.path();
+        for path in read(&folder)? {
             if path.extension().is_some_and(|e| e == CHUNK_EXT) {
                 let map = path
                     .file_stem()
@@ -177,8 +228,9 @@ fn read_run(run: &Path) -> Result<Vec<DataSample>, LeRobotError> {
     Ok(samples)
 }
 
-/// Contiguous stretches of steps (a new flight, or a gap in the steps kept, starts a new
-/// episode); `tasks` collects one task per map in order of first appearance.
+/// Contiguous stretches of steps (a new flight, a gap in the steps kept, or a respawn after
+/// a failure starts a new episode); `tasks` collects one task per map in order of first
+/// appearance.
 fn split_episodes<'a>(samples: &'a [DataSample], tasks: &mut Vec<String>) -> Vec<Episode<'a>> {
     let mut episodes: Vec<Episode<'a>> = Vec::new();
     let mut previous: Option<&DataSample> = None;
@@ -196,6 +248,7 @@ fn split_episodes<'a>(samples: &'a [DataSample], tasks: &mut Vec<String>) -> Vec
                 && p.meta.iteration == s.meta.iteration
                 && p.meta.pilot == s.meta.pilot
                 && s.meta.step == p.meta.step + 1
+                && !p.meta.respawned
         });
         match episodes.last_mut() {
             Some(e) if continues => e.samples.push(s),
@@ -214,11 +267,12 @@ fn task_of(map: &str) -> String {
     format!("Fly down the river of {map} at 2 m/s, steering by yaw rate only")
 }
 
-/// Writes the frames into data files of about `DATA_FILE_MB` each (an episode never spans
+/// Writes the frames into data files of about `file_bytes` each (an episode never spans
 /// two); returns each episode's file number.
 fn write_data(
     dir: &Path,
     episodes: &[Episode<'_>],
+    file_bytes: usize,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<usize>, LeRobotError> {
     let mut file_of = Vec::with_capacity(episodes.len());
@@ -236,13 +290,22 @@ fn write_data(
     };
     for (e, episode) in episodes.iter().enumerate() {
         for s in &episode.samples {
-            let png = encode_png(&s.image).map_err(FileError::io(&dir.join(IMAGE), "encode"))?;
+            let png = encode_png(&s.image).map_err(|e| {
+                let m = &s.meta;
+                parquet_error(
+                    &dir.join(file_path(DATA_PATH, file)),
+                    format!(
+                        "the image of {} iteration {} step {}: {e}",
+                        m.map, m.iteration, m.step
+                    ),
+                )
+            })?;
             bytes += png.len() + 4 * s.features.len() + 64;
             pending.push((e, png));
         }
         file_of.push(file);
         progress(e + 1, episodes.len());
-        if bytes > DATA_FILE_MB << 20 {
+        if bytes > file_bytes {
             flush(file, &mut pending, &mut index)?;
             file += 1;
             bytes = 0;
@@ -578,7 +641,7 @@ fn stats(episodes: &[Episode<'_>]) -> Value {
             .collect()
     };
     let mut out = serde_json::Map::new();
-    let state = (0..4)
+    let state: Vec<Vec<f64>> = (0..4)
         .map(|i| {
             column(&|_, _, _, s| match i {
                 3 => f64::from(s.meta.heading_deg),
@@ -586,15 +649,17 @@ fn stats(episodes: &[Episode<'_>]) -> Value {
             })
         })
         .collect();
-    out.insert("observation.state".into(), summary(state, count));
+    out.insert(
+        "observation.state".into(),
+        summary(state.into_iter().map(each), count),
+    );
     let features = frames.first().map_or(0, |f| f.2.features.len());
     if features > 0 {
-        let columns = (0..features)
-            .map(|i| column(&|_, _, _, s| f64::from(s.features[i])))
-            .collect();
+        // One column at a time: a ridge run's 2,736 columns at once would not fit.
+        let columns = (0..features).map(|i| each(column(&|_, _, _, s| f64::from(s.features[i]))));
         out.insert("observation.features".into(), summary(columns, count));
     }
-    let scalars: [(&str, Vec<f64>); 8] = [
+    let scalars: [(&str, Vec<f64>); 9] = [
         ("action", column(&|_, _, _, s| f64::from(s.meta.label_dps))),
         (
             "agent_action",
@@ -615,30 +680,28 @@ fn stats(episodes: &[Episode<'_>]) -> Value {
         ("frame_index", column(&|_, _, i, _| i as f64)),
         ("episode_index", column(&|_, e, _, _| e as f64)),
         ("index", column(&|k, _, _, _| k as f64)),
+        ("task_index", column(&|_, e, _, _| episodes[e].task as f64)),
     ];
     for (name, values) in scalars {
         let values = match values.is_empty() {
             true => vec![0.0],
             false => values,
         };
-        out.insert(name.into(), summary(vec![values], count));
+        out.insert(name.into(), summary([each(values)].into_iter(), count));
     }
-    let tasks = column(&|_, e, _, _| episodes[e].task as f64);
-    out.insert("task_index".into(), summary(vec![tasks], count));
-    let channels: Vec<Vec<f64>> = (0..3)
-        .map(|c| {
-            let mut histogram = [0usize; 256];
-            for f in &frames {
-                for &v in f.2.image.rgb.iter().skip(c).step_by(3) {
-                    histogram[usize::from(v)] += 1;
-                }
+    // Per channel, counted by level: the pixels themselves would not fit.
+    let channels = (0..3).map(|c| {
+        let mut levels = [0usize; 256];
+        for f in &frames {
+            for &v in f.2.image.rgb.iter().skip(c).step_by(3) {
+                levels[usize::from(v)] += 1;
             }
-            // The histogram as sorted values (0–1), one per pixel.
-            (0..256)
-                .flat_map(|v| std::iter::repeat_n(v as f64 / 255.0, histogram[v]))
-                .collect()
-        })
-        .collect();
+        }
+        (0..256)
+            .filter(|&v| levels[v] > 0)
+            .map(|v| (v as f64 / 255.0, levels[v]))
+            .collect()
+    });
     let mut image = summary(channels, count);
     for (key, v) in image.as_object_mut().expect("an object") {
         if key != "count" {
@@ -655,8 +718,15 @@ fn stats(episodes: &[Episode<'_>]) -> Value {
     Value::Object(out)
 }
 
-/// LeRobot's statistics of `columns` (one per dimension), over `count` frames.
-fn summary(columns: Vec<Vec<f64>>, count: usize) -> Value {
+/// A column's values, each counted once, sorted.
+fn each(mut values: Vec<f64>) -> Vec<(f64, usize)> {
+    values.sort_by(f64::total_cmp);
+    values.into_iter().map(|v| (v, 1)).collect()
+}
+
+/// LeRobot's statistics of `columns` (one per dimension, each as sorted `(value, count)`
+/// pairs), over `count` frames.
+fn summary(columns: impl Iterator<Item = Vec<(f64, usize)>>, count: usize) -> Value {
     let mut s = serde_json::Map::new();
     let mut put = |key: &str, v: f64| {
         s.entry(key)
@@ -665,13 +735,17 @@ fn summary(columns: Vec<Vec<f64>>, count: usize) -> Value {
             .expect("a list")
             .push(json!(v));
     };
-    for mut c in columns {
-        c.sort_by(f64::total_cmp);
-        let n = c.len().max(1) as f64;
-        let mean = c.iter().sum::<f64>() / n;
-        let var = c.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
-        put("min", c.first().copied().unwrap_or(0.0));
-        put("max", c.last().copied().unwrap_or(0.0));
+    for c in columns {
+        let n: usize = c.iter().map(|&(_, k)| k).sum();
+        let weight = n.max(1) as f64;
+        let mean = c.iter().map(|&(v, k)| v * k as f64).sum::<f64>() / weight;
+        let var = c
+            .iter()
+            .map(|&(v, k)| (v - mean).powi(2) * k as f64)
+            .sum::<f64>()
+            / weight;
+        put("min", c.first().map_or(0.0, |p| p.0));
+        put("max", c.last().map_or(0.0, |p| p.0));
         put("mean", mean);
         put("std", var.sqrt());
         for (key, q) in [
@@ -681,10 +755,94 @@ fn summary(columns: Vec<Vec<f64>>, count: usize) -> Value {
             ("q90", 0.9),
             ("q99", 0.99),
         ] {
-            let at = ((c.len().saturating_sub(1)) as f64 * q).round() as usize;
-            put(key, c.get(at).copied().unwrap_or(0.0));
+            // The value of the `at`-th smallest (from 0) of the `n` counted.
+            let at = (n.saturating_sub(1) as f64 * q).round() as usize;
+            let mut seen = 0;
+            let value = c.iter().find(|&&(_, k)| {
+                seen += k;
+                seen > at
+            });
+            put(key, value.map_or(0.0, |p| p.0));
         }
     }
     s.insert("count".into(), json!([count]));
     Value::Object(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use re_lerobot::common::LeRobotDataset as _;
+    use re_lerobot::datasetv3::LeRobotDatasetV3;
+
+    use super::*;
+    use crate::dagger::{ChunkHeader, SampleMeta, chunk_path, write_chunk};
+    use crate::observation::Frame;
+
+    fn flight(map: &str, steps: u64) -> Vec<DataSample> {
+        (0..steps)
+            .map(|step| DataSample {
+                meta: SampleMeta {
+                    pilot: "expert".into(),
+                    map: map.into(),
+                    iteration: 0,
+                    step,
+                    t_s: step as f32 * 0.1,
+                    position: [step as f32 * 0.2, 0.0, 5.0],
+                    heading_deg: 0.0,
+                    flown_by: Control::Pilot,
+                    label_dps: 1.0,
+                    agent_dps: None,
+                    // A failure at step 7: what follows is another stretch.
+                    respawned: step == 7,
+                },
+                image: Frame {
+                    width: 64,
+                    height: 64,
+                    rgb: (0..64 * 64 * 3)
+                        .map(|k| ((k as u64 * 31 + step * 7) % 256) as u8)
+                        .collect(),
+                },
+                features: Vec::new(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn large_data_sets_span_several_files_and_a_respawn_starts_an_episode() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        for map in ["map1", "map2"] {
+            let samples = flight(map, 12);
+            let header = ChunkHeader {
+                format: 1,
+                iteration: 0,
+                map: map.into(),
+                pilot: "expert".into(),
+                controller: "vae".into(),
+                flights: vec![],
+                timings: Default::default(),
+                feature_len: 0,
+                samples: samples.iter().map(|s| s.meta.clone()).collect(),
+            };
+            write_chunk(&chunk_path(&dataset_dir(&run), 0, map), &header, &samples).unwrap();
+        }
+        let out = dir.path().join("lerobot");
+        // Any episode fills a file here: one file per episode.
+        let summary = export_in_files_of(&run, &out, 1, &mut |_, _| {}).unwrap();
+        assert_eq!(
+            (summary.episodes, summary.frames, summary.data_files),
+            (4, 24, 4)
+        );
+        for f in 0..4 {
+            assert!(out.join(file_path(DATA_PATH, f)).is_file(), "file {f}");
+        }
+        let dataset = LeRobotDatasetV3::load_from_directory(&out).unwrap();
+        let episodes: Vec<_> = dataset.iter_episode_indices().collect();
+        assert_eq!(episodes.len(), 4);
+        for e in episodes {
+            // Rerun finds each episode in its own file, with its frames.
+            let data = dataset.read_episode_data(e).unwrap();
+            assert_eq!(data.num_rows(), if e.0 % 2 == 0 { 8 } else { 4 }, "{e:?}");
+        }
+    }
 }

@@ -103,6 +103,7 @@ impl StepHook for SampleKeeper {
                     flown_by: r.control,
                     label_dps: label,
                     agent_dps: r.agent_dps,
+                    respawned: r.events.contains(&Event::Respawn),
                 },
                 image: network_input(frame),
                 features,

@@ -11,7 +11,7 @@ use crate::world::TRAINING_MAPS;
 /// groups' (not trained: flown as given).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Guest {
-    /// The controller (`onnx:MODEL.onnx`, or a built-in with its weights).
+    /// The controller (`onnx:MODEL.onnx`, or a built-in kind with its shipped weights).
     pub spec: ControllerSpec,
     /// The SHA-256 of its model or weights file (none: shipped weights), so that a resumed
     /// or merged study refuses a changed model.

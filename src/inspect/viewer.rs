@@ -105,6 +105,19 @@ pub fn view(files: &[PathBuf], options: &ViewOptions) -> Result<ViewReport, View
     });
     if options.follow {
         let path = files[0].clone();
+        let folder = path.parent().filter(|d| !d.as_os_str().is_empty());
+        if folder.is_some_and(|d| !d.is_dir()) {
+            return Err(ViewError::Viewer(format!(
+                "--follow {}: its folder does not exist, so nothing can be written there",
+                path.display()
+            )));
+        }
+        if !path.exists() && !crate::files::partial_path(&path).exists() {
+            eprintln!(
+                "waiting for {} to be written (the viewer shows it as it grows)",
+                path.display()
+            );
+        }
         std::thread::Builder::new()
             .name("follow".into())
             .spawn(move || super::follow::follow(path, tx))

@@ -15,7 +15,7 @@ pub(super) fn guests_markdown(scale: &Scale, rows: &[TestRow]) -> String {
     }
     let _ = writeln!(
         s,
-        "## Your controllers\n\nFlown as given (not trained) through the same test flights as the groups' controllers, from the same seeds, the expert watching where the protocol has a pilot watch (a takeover counts as a failure). Fig. 12: distance before the first failure from {}'s start (mean ± std over {} trial(s)); Fig. 13: distance per failure from random starts; Fig. 16, 17: distance per failure, failures and 90 % interval per light and height; Fig. 18: distance before the first failure on the training map. Trials stop after {} steps ({:.0} m) and the other test flights after {} ({:.0} m): a distance at that length is the flight's end, not a failure.\n",
+        "## Your controllers\n\nFlown as given (not trained) through the same test flights as the groups' controllers, from the same seeds, the expert watching them where the protocol has a pilot watch (a takeover counts as a failure; the groups' controllers were watched by their own pilots). Fig. 12: distance before the first failure from {}'s start (mean ± std over {} trial(s)); Fig. 13: distance per failure from random starts; Fig. 16, 17: distance per failure, failures and 90 % interval per light and height; Fig. 18: distance before the first failure on the training map. Trials stop after {} steps ({:.0} m) and the other test flights after {} ({:.0} m): a distance at that length is the flight's end, not a failure.\n",
         scale.test_map,
         scale.trials,
         scale.trial_steps,

@@ -57,7 +57,7 @@ impl Counted {
 /// One controller's test flights, summarised as the report's tables show them.
 #[derive(Debug, Clone, Serialize)]
 pub(super) struct TestRow {
-    /// The controller (`green_bank`, or `vae p11` for a group's best).
+    /// The controller (`green_bank`, or `vae p11 (best of its group)`).
     pub(super) controller: String,
     /// A user's controller (else a group's best, for reference).
     pub(super) guest: bool,
