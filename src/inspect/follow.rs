@@ -44,6 +44,11 @@ pub(super) fn follow(path: PathBuf, tx: LogSender) {
         if !send_all(BufReader::new(growing), &tx) {
             return;
         }
+        if !partial.exists() {
+            // Renamed into place, or deleted by a recording that failed: a deleted file's
+            // inode may come back for the next attempt, which must not pass for this one.
+            last = None;
+        }
     }
 }
 
