@@ -382,7 +382,11 @@ fn a_users_controller_flies_the_studys_test_flights_and_is_reported_beside_the_g
         model.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let spec = format!("onnx:{}", model.display());
+    // A second model of the same name, elsewhere: its row must be told apart.
+    let twin = dir.path().join("b").join("mine.onnx");
+    std::fs::create_dir_all(twin.parent().unwrap()).unwrap();
+    std::fs::copy(&model, &twin).unwrap();
+    let spec = format!("onnx:{},onnx:{}", model.display(), twin.display());
     let out = dir.path().join("guests");
     study("smoke", &out, &["--controller", &spec]);
     let guest: serde_json::Value =
@@ -396,13 +400,17 @@ fn a_users_controller_flies_the_studys_test_flights_and_is_reported_beside_the_g
     assert_eq!(tests["heights"].as_array().unwrap().len(), 2);
     assert!(tests["processing_ms"].as_f64().unwrap() > 0.0, "{guest}");
     let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
-    let row = format!("| **{}** |", guest["controller"].as_str().unwrap());
-    assert!(
-        md.contains("## Your controllers") && md.contains(&row),
-        "{md}"
-    );
+    assert!(md.contains("## Your controllers"), "{md}");
+    for m in [&model, &twin] {
+        let row = format!(
+            "| **{} ({})** |",
+            guest["controller"].as_str().unwrap(),
+            m.display()
+        );
+        assert!(md.contains(&row), "no row {row}:\n{md}");
+    }
     assert_eq!(md.matches("(best of its group)").count(), 3, "{md}");
-    assert_resumes("smoke", &out, &["--controller", &spec], 6);
+    assert_resumes("smoke", &out, &["--controller", &spec], 7);
 
     // Another model under the same name is another study; a missing one is refused at once.
     let o = rivernav(&[

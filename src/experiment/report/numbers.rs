@@ -97,8 +97,19 @@ impl TestRow {
         }
     }
 
-    pub(super) fn guest(g: &GuestResult) -> Self {
-        Self::of(g.controller.clone(), true, &g.tests)
+    /// A guest's row, named by its model's path as well when `others` holds another guest
+    /// of the same name.
+    pub(super) fn guest(g: &GuestResult, others: &[&GuestResult]) -> Self {
+        let clash = others
+            .iter()
+            .filter(|o| o.controller == g.controller)
+            .count()
+            > 1;
+        let name = match (clash, &g.spec.weights) {
+            (true, Some(model)) => format!("{} ({})", g.controller, model.display()),
+            _ => g.controller.clone(),
+        };
+        Self::of(name, true, &g.tests)
     }
 
     pub(super) fn group_best(p: &PilotResult) -> Self {
@@ -425,7 +436,7 @@ pub(super) fn numbers(
             .values()
             .filter_map(|n| pilots.iter().find(|p| p.pilot == *n))
             .map(|p| TestRow::group_best(p))
-            .chain(guests.iter().map(|g| TestRow::guest(g)))
+            .chain(guests.iter().map(|g| TestRow::guest(g, guests)))
             .collect(),
     };
     Numbers {
