@@ -276,7 +276,6 @@ fn pilot_unit(
     let agent = || -> Result<Box<dyn Controller>, DaggerError> {
         Ok(learner.controller(&weights)?.controller)
     };
-    let test = World::generate(&resolve(&scale.test_map)?);
     let encoder = cx.encoder;
     let mut tester = Tester::new(
         cx.camera,
@@ -294,7 +293,8 @@ fn pilot_unit(
             &dagger_dir,
             encoder,
             &weights,
-            &test,
+            // Only Fig. 20's pilot needs the test map here (the test flights build their own).
+            &World::generate(&resolve(&scale.test_map)?),
             tester.camera,
         )?),
         false => None,
