@@ -235,6 +235,119 @@ fn a_users_model_is_fed_as_its_contract_says() {
     assert_eq!(onnx(&path).id(), "green_bank");
 }
 
+fn ints(name: &str, values: &[i64]) -> AttributeProto {
+    AttributeProto {
+        name: name.into(),
+        r#type: 7,
+        ints: values.to_vec(),
+        ..AttributeProto::default()
+    }
+}
+
+/// A small user's network on 32×32 NHWC frames: transpose, a strided convolution with a
+/// batch norm and ReLU, a 2×2 max-pool, a residual 1×1 convolution, global average
+/// pooling, a fully connected layer and tanh. With `max`, an elementwise `Max(y, y)` (the
+/// identity, but an op the packed kernels do not run) precedes the tanh.
+fn small_convnet(max: bool) -> ModelProto {
+    let seeded = |n: usize, k: usize| -> Vec<f32> {
+        (0..n)
+            .map(|i| ((i * 37 + k * 11) % 17) as f32 / 17.0 - 0.45)
+            .collect()
+    };
+    let mut nodes = vec![
+        node(
+            "Transpose",
+            &["image"],
+            "nchw",
+            vec![ints("perm", &[0, 3, 1, 2])],
+        ),
+        node(
+            "Conv",
+            &["nchw", "k1", "b1"],
+            "c1",
+            vec![
+                ints("kernel_shape", &[3, 3]),
+                ints("strides", &[2, 2]),
+                ints("pads", &[1, 1, 1, 1]),
+            ],
+        ),
+        node(
+            "BatchNormalization",
+            &["c1", "g", "beta", "mean", "var"],
+            "n1",
+            vec![],
+        ),
+        node("Relu", &["n1"], "r1", vec![]),
+        node(
+            "MaxPool",
+            &["r1"],
+            "p1",
+            vec![ints("kernel_shape", &[2, 2]), ints("strides", &[2, 2])],
+        ),
+        node("Conv", &["p1", "k2", "b2"], "c2", vec![]),
+        node("Add", &["c2", "p1"], "res", vec![]),
+        node("GlobalAveragePool", &["res"], "gap", vec![]),
+        node("Flatten", &["gap"], "flat", vec![]),
+        node("Gemm", &["flat", "fc", "fcb"], "y", vec![]),
+    ];
+    if max {
+        nodes.push(node("Max", &["y", "y"], "ym", vec![]));
+    }
+    nodes.push(node(
+        "Tanh",
+        &[if max { "ym" } else { "y" }],
+        "turn",
+        vec![],
+    ));
+    let graph = GraphProto {
+        name: "small_convnet".into(),
+        node: nodes,
+        initializer: vec![
+            floats("k1", &[4, 3, 3, 3], &seeded(108, 1)),
+            floats("b1", &[4], &seeded(4, 2)),
+            floats("g", &[4], &[1.0, 0.5, 2.0, 1.5]),
+            floats("beta", &[4], &seeded(4, 3)),
+            floats("mean", &[4], &seeded(4, 4)),
+            floats("var", &[4], &[0.5, 1.0, 2.0, 0.25]),
+            floats("k2", &[4, 4, 1, 1], &seeded(16, 5)),
+            floats("b2", &[4], &seeded(4, 6)),
+            floats("fc", &[4, 1], &[0.8, -0.6, 0.4, -0.2]),
+            floats("fcb", &[1], &[0.05]),
+        ],
+        input: vec![tensor_type("image", &[1, 32, 32, 3])],
+        output: vec![tensor_type("turn", &[1, 1])],
+        ..GraphProto::default()
+    };
+    let contract = r#"{"input": {"width": 32, "height": 32, "layout": "NHWC"}, "output": {"units": "normalised"}}"#;
+    model(graph, Some(contract))
+}
+
+#[test]
+fn common_layers_run_on_the_packed_kernels_and_give_what_tract_gives() {
+    use rivernav::nets::{OnnxModel, OnnxRuntime};
+    let dir = tempfile::tempdir().unwrap();
+    let packed = save(dir.path(), "packed.onnx", &small_convnet(false));
+    let tract = save(dir.path(), "tract.onnx", &small_convnet(true));
+    let on_packed = OnnxModel::load(&packed).unwrap();
+    assert_eq!(on_packed.runtime, OnnxRuntime::Packed);
+    let on_tract = OnnxModel::load(&tract).unwrap();
+    match &on_tract.runtime {
+        OnnxRuntime::Tract(why) => assert!(why.contains("Max"), "{why}"),
+        other => panic!("{other:?}"),
+    }
+    let (a, b) = (commands(&onnx(&packed)), commands(&onnx(&tract)));
+    for (a, b) in a.iter().zip(&b) {
+        assert!((a - b).abs() < 1e-4, "{a} against {b}");
+    }
+    assert!(a.iter().any(|c| c.abs() > 0.5), "{a:?}");
+    // rivernav's own networks, exported, run on the packed kernels too.
+    for kind in [ControllerKind::E2e, ControllerKind::Vae] {
+        let path = dir.path().join(format!("{}.onnx", kind.name()));
+        write_onnx(&network_as_onnx(kind, None).unwrap(), &path).unwrap();
+        assert_eq!(OnnxModel::load(&path).unwrap().runtime, OnnxRuntime::Packed);
+    }
+}
+
 fn refused(path: &Path, needles: &[&str]) {
     let err = match onnx(path).load() {
         Ok(_) => panic!("{} should be refused", path.display()),

@@ -4,7 +4,8 @@
 Exports the shipped ResNet-8 and β-VAE encoder + MLP head with `rivernav export-onnx` (the
 same graphs that fly as `onnx:`), times them on onnxruntime's CPU provider at batch 1 on one
 and on two threads, then runs `rivernav bench controllers --json` (release) and prints the
-packed path (`e2e`, `vae`) and the tract path (`onnx:e2e`, `onnx:vae`) against it.
+packed path (`e2e`, `vae`) and the ONNX path (`onnx:e2e`, `onnx:vae`: the exported graphs as
+users' models run, on the packed kernels or tract as `bench controllers` says) against it.
 
     pip install onnxruntime numpy
     cargo build --release
@@ -54,17 +55,17 @@ def main():
     rows = {(r["controller"], r["threads"]): r for r in ours["controllers"]}
     print(f"batch 1, 64x64 input, network only, mean ± std ms over {a.iterations} runs "
           f"(onnxruntime {ort.__version__}; rivernav on {ours['cpu']})")
-    print(f"{'net':>4} {'threads':>7} {'onnxruntime':>16} {'packed':>16} {'ratio':>6} {'tract':>16} {'ratio':>6}")
+    print(f"{'net':>4} {'threads':>7} {'onnxruntime':>16} {'packed':>16} {'ratio':>6} {'onnx: path':>16} {'ratio':>6}")
     out = {}
     for name, path in models.items():
         for threads, label in ((1, "one"), (2, "all")):
             o = time_ort(path, threads, a.iterations)
             packed = rows[(name, label)]["network"]
-            tract = rows[(f"onnx:{name}", "one")]["network"]
-            out[f"{name}/{threads}"] = {"onnxruntime_ms": o, "packed_ms": packed, "tract_ms": tract}
+            onnx = rows[(f"onnx:{name}", "one")]["network"]
+            out[f"{name}/{threads}"] = {"onnxruntime_ms": o, "packed_ms": packed, "onnx_ms": onnx}
             print(f"{name:>4} {threads:>7} {o[0]:>9.3f} ± {o[1]:.3f} "
                   f"{packed['mean_ms']:>9.3f} ± {packed['std_ms']:.3f} {packed['mean_ms'] / o[0]:>5.2f}× "
-                  f"{tract['mean_ms']:>9.3f} ± {tract['std_ms']:.3f} {tract['mean_ms'] / o[0]:>5.2f}×")
+                  f"{onnx['mean_ms']:>9.3f} ± {onnx['std_ms']:.3f} {onnx['mean_ms'] / o[0]:>5.2f}×")
     print(json.dumps(out))
 
 

@@ -11,8 +11,9 @@ use serde::Serialize;
 use crate::cpu::Cpu;
 use crate::features::FeatureExtractor;
 use crate::nets::{
-    BetaVae, MlpHead, MlpHeadConfig, Model, OnnxError, ResNet8, ResNet8Config, TrainConfig,
-    TrainError, VaeConfig, input_frame, to_input, train_e2e, train_head, train_vae, write_onnx,
+    BetaVae, MlpHead, MlpHeadConfig, Model, OnnxError, OnnxModel, ResNet8, ResNet8Config,
+    TrainConfig, TrainError, VaeConfig, input_frame, to_input, train_e2e, train_head, train_vae,
+    write_onnx,
 };
 use crate::observation::{Frame, Observation, synthetic_frames};
 use crate::policy::{Controller, ControllerError, ControllerKind, network_as_onnx};
@@ -194,6 +195,8 @@ pub struct ControllersBench {
     /// The occlusion-sensitivity map of the exported ResNet-8 and VAE flown as ONNX: one
     /// `explain` (48 covered inputs, spread over the cores), 320×240 frames.
     pub occlusion: [BenchStats; 2],
+    /// What ran the exported ResNet-8 and VAE (`OnnxRuntime`, in words).
+    pub onnx_runtime: [String; 2],
     /// Training throughput (none when skipped).
     pub training: Option<TrainingThroughput>,
     /// The CPU.
@@ -250,12 +253,14 @@ pub fn bench_controllers(
             });
         }
     }
-    // The two networks exported and flown through the ONNX runtime (one thread: tract's).
+    // The two networks exported and flown as ONNX models, on one thread.
     let scratch = tempfile_dir();
     let mut occlusion = Vec::new();
+    let mut onnx_runtime = Vec::new();
     for kind in [ControllerKind::E2e, ControllerKind::Vae] {
         let path = scratch.join(format!("{}.onnx", kind.name()));
         write_onnx(&network_as_onnx(kind, None)?, &path)?;
+        onnx_runtime.push(OnnxModel::load(&path)?.runtime.to_string());
         let mut c = ControllerKind::Onnx.load(Some(&path))?.controller;
         let frame = bench_controller(c.as_mut(), &frames, iterations);
         let network = Some(bench_controller(c.as_mut(), &small, iterations));
@@ -283,6 +288,7 @@ pub fn bench_controllers(
     let (e2e, vae) = bench_candle_ms(iterations)?;
     Ok(ControllersBench {
         occlusion: [occlusion[0], occlusion[1]],
+        onnx_runtime: [onnx_runtime[0].clone(), onnx_runtime[1].clone()],
         controllers,
         features: [
             bench_features_ms(iterations, 1),

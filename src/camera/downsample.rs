@@ -21,6 +21,9 @@ pub fn downsample(frame: &Frame, width: u32, height: u32) -> Frame {
             rgb: vec![0; (width * height * 3) as usize],
         };
     }
+    if (frame.width, frame.height) == (width, height) {
+        return frame.clone();
+    }
     let cols = weights(frame.width, width);
     let rows = weights(frame.height, height);
     let (src_w, out_w) = (frame.width as usize * 3, width as usize * 3);

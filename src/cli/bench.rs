@@ -410,6 +410,10 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
             r.controller, r.threads, r.frame.mean_ms, r.frame.std_ms, network
         );
     }
+    println!(
+        "onnx:e2e runs on {}; onnx:vae on {}",
+        b.onnx_runtime[0], b.onnx_runtime[1]
+    );
     let row = |what: &str, s: &BenchStats| {
         println!("{what:<40} {:>8.3} ± {:.3} ms", s.mean_ms, s.std_ms);
     };

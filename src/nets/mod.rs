@@ -24,8 +24,8 @@ pub use mlp_head::{MlpHead, MlpHeadConfig, MlpHeadFast};
 pub use net_input::{INPUT_NORMALISATION, INPUT_PX, input_frame, to_input};
 pub use onnx::{
     CONTRACT_KEY, Colour, Contract, InputContract, Layout, MAX_MODEL_BYTES, OCCLUSION_GRID,
-    OCCLUSION_LABEL, OnnxError, OnnxModel, OutputContract, Scale, Units, exported_contract,
-    occlusion_map, resnet8_onnx, vae_onnx, write_onnx,
+    OCCLUSION_LABEL, OnnxError, OnnxModel, OnnxRuntime, OutputContract, Scale, Units,
+    exported_contract, occlusion_map, resnet8_onnx, vae_onnx, write_onnx,
 };
 
 pub use resnet8::{ResNet8, ResNet8Config, ResNet8Fast};

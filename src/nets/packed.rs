@@ -125,6 +125,11 @@ pub(crate) struct ChannelAffine {
 }
 
 impl ChannelAffine {
+    /// `scale · x + shift` per channel.
+    pub(crate) fn new(scale: Vec<f32>, shift: Vec<f32>) -> Self {
+        Self { scale, shift }
+    }
+
     /// The affine map of candle's `BatchNorm` in evaluation mode.
     pub(crate) fn from_batch_norm(bn: &candle_nn::BatchNorm) -> Result<Self> {
         let mean = bn.running_mean().to_vec1::<f32>()?;
@@ -150,11 +155,17 @@ impl ChannelAffine {
 
     /// `out = max(0, scale · x + shift)` over an HWC image.
     pub(crate) fn relu_into(&self, x: &[f32], out: &mut Vec<f32>) {
+        self.apply_into(x, out, true);
+    }
+
+    /// `out = scale · x + shift` over an HWC image, then a ReLU with `relu`.
+    pub(crate) fn apply_into(&self, x: &[f32], out: &mut Vec<f32>, relu: bool) {
         let c = self.scale.len();
         out.resize(x.len(), 0.0);
         for (o_px, x_px) in out.chunks_exact_mut(c).zip(x.chunks_exact(c)) {
             for (((o, &v), &s), &t) in o_px.iter_mut().zip(x_px).zip(&self.scale).zip(&self.shift) {
-                *o = (s * v + t).max(0.0);
+                let y = s * v + t;
+                *o = if relu { y.max(0.0) } else { y };
             }
         }
     }

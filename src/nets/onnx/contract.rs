@@ -175,8 +175,11 @@ impl Contract {
         match i.layout {
             Layout::Nchw => {
                 for f in frames {
-                    for ch in 0..3 {
-                        out.extend((0..pixels).map(|p| value(f, p, ch)));
+                    for (ch, &source) in order.iter().enumerate() {
+                        let plane = f.rgb[source..].iter().step_by(3).take(pixels);
+                        out.extend(
+                            plane.map(|&v| (f32::from(v) * byte_scale - i.mean[ch]) / i.std[ch]),
+                        );
                     }
                 }
             }

@@ -6,12 +6,13 @@ mod contract;
 mod export;
 mod model;
 mod occlusion;
+mod packed_graph;
 
 pub use contract::{
     CONTRACT_KEY, Colour, Contract, InputContract, Layout, OutputContract, Scale, Units,
 };
 pub use export::{exported_contract, resnet8_onnx, vae_onnx};
-pub use model::{MAX_MODEL_BYTES, OnnxModel};
+pub use model::{MAX_MODEL_BYTES, OnnxModel, OnnxRuntime};
 pub use occlusion::{OCCLUSION_GRID, OCCLUSION_LABEL, occlusion_map};
 
 use std::path::{Path, PathBuf};

@@ -1,4 +1,5 @@
-//! An ONNX model flown by tract: loaded, checked against its contract, and run at batch 1.
+//! An ONNX model: loaded and planned by tract, checked against its contract, and run at
+//! batch 1 on rivernav's packed kernels where its ops allow (`packed_graph`), else by tract.
 
 use std::path::{Path, PathBuf};
 
@@ -8,6 +9,7 @@ use tract_onnx::prelude::*;
 
 use super::OnnxError;
 use super::contract::{CONTRACT_KEY, Contract};
+use super::packed_graph::PackedGraph;
 use crate::files::sha256_hex;
 use crate::observation::Frame;
 
@@ -28,8 +30,34 @@ pub struct OnnxModel {
     pub sha256: String,
     /// The output's name.
     pub output_name: String,
+    /// What runs it, and why when tract does.
+    pub runtime: OnnxRuntime,
     single: Plan,
+    packed: Option<PackedGraph>,
 }
+
+/// What runs a model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OnnxRuntime {
+    /// rivernav's packed kernels (the graph's ops are all ones they run).
+    Packed,
+    /// tract, for the reason given (an op or shape the packed kernels do not run).
+    Tract(String),
+}
+
+impl std::fmt::Display for OnnxRuntime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OnnxRuntime::Packed => write!(f, "rivernav's packed kernels"),
+            OnnxRuntime::Tract(why) => write!(f, "tract ({why})"),
+        }
+    }
+}
+
+/// How far the packed kernels' output may be from tract's, relative to `1 + |tract's|`,
+/// before the model is left to tract: float sums in another order differ in their last
+/// bits, a wrong packing by far more.
+const PACKED_TOLERANCE: f32 = 1e-4;
 
 impl OnnxModel {
     /// Loads `path` (and its sidecar contract `path.json`, if there is one), checks its
@@ -74,12 +102,15 @@ impl OnnxModel {
             .map(|o| o.name.clone())
             .ok_or_else(|| bad("has no output", "a controller returns one value".into()))?;
         let single = plan(&proto, &contract).map_err(|r| bad("cannot be run", r))?;
-        let model = Self {
+        let packed = PackedGraph::new(&proto, &contract);
+        let mut model = Self {
             path: path.to_path_buf(),
             output_name,
             contract,
             sha256: sha256_hex(&bytes),
+            runtime: OnnxRuntime::Tract(String::new()),
             single,
+            packed: None,
         };
         let i = &model.contract.input;
         let grey = Frame {
@@ -98,7 +129,37 @@ impl OnnxModel {
                 format!("its output '{}' is {v} for a grey frame", model.output_name),
             ));
         }
+        model.runtime = match packed {
+            Ok(graph) => match model.agreement(&graph, &sample)? {
+                None => {
+                    model.packed = Some(graph);
+                    OnnxRuntime::Packed
+                }
+                Some(why) => OnnxRuntime::Tract(why),
+            },
+            Err(why) => OnnxRuntime::Tract(why),
+        };
         Ok(model)
+    }
+
+    /// `None` when `graph` gives tract's outputs (within `PACKED_TOLERANCE`) for the grey
+    /// `sample` and for a patterned one, else what differed.
+    fn agreement(&self, graph: &PackedGraph, grey: &[f32]) -> Result<Option<String>, OnnxError> {
+        let patterned: Vec<f32> = grey
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * (0.5 + (i * 7919 % 1000) as f32 / 1000.0))
+            .collect();
+        for sample in [grey, &patterned[..]] {
+            let tract = self.run_tract(sample, None)?[0];
+            let packed = graph.run(sample);
+            if (packed - tract).abs() > PACKED_TOLERANCE * (1.0 + tract.abs()) {
+                return Ok(Some(format!(
+                    "the packed kernels gave {packed} where tract gives {tract}"
+                )));
+            }
+        }
+        Ok(None)
     }
 
     /// The model file.
@@ -127,8 +188,16 @@ impl OnnxModel {
         Ok(outputs.concat())
     }
 
-    /// One sample through the batch-1 plan.
+    /// One sample through the packed graph, else tract's batch-1 plan.
     fn run_one(&self, data: &[f32], previous: Option<f32>) -> Result<Vec<f32>, OnnxError> {
+        match &self.packed {
+            Some(graph) => Ok(vec![graph.run(data)]),
+            None => self.run_tract(data, previous),
+        }
+    }
+
+    /// One sample through tract's batch-1 plan.
+    fn run_tract(&self, data: &[f32], previous: Option<f32>) -> Result<Vec<f32>, OnnxError> {
         let fail = |reason: String| OnnxError::Run {
             path: self.path.clone(),
             reason,
