@@ -1,13 +1,17 @@
 //! Reading `.rrd` files back with rerun's own decoder: for merging, checks and tests.
 
 use std::collections::BTreeMap;
-use std::io::BufReader;
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
-use rerun::external::re_log_encoding::DecoderApp;
+use rerun::external::re_log_encoding::{
+    Decodable, DecoderApp, MessageHeader, MessageKind, StreamFooter, StreamHeader,
+};
 use rerun::log::{Chunk, LogMsg};
 
 use crate::episode::Summary;
+use crate::errors::contain_panic;
 use crate::record::schema;
 
 /// A recording that cannot be read.
@@ -65,22 +69,36 @@ impl Recording {
             path: path.to_path_buf(),
             reason,
         };
+        let mut file = file;
         let file_len = file.metadata().map(|m| m.len()).unwrap_or(0);
-        let mut decoder =
-            DecoderApp::decode_eager(BufReader::new(file)).map_err(|e| corrupt(e.to_string()))?;
+        let (whole, cut) = framed_len(&mut file, file_len).map_err(|e| corrupt(e.to_string()))?;
+        file.seek(SeekFrom::Start(0))
+            .map_err(|e| corrupt(e.to_string()))?;
+        let mut decoder = DecoderApp::decode_eager(BufReader::new(file.take(whole)))
+            .map_err(|e| corrupt(e.to_string()))?;
         let mut out = Recording {
             path: path.to_path_buf(),
+            truncated: cut.clone(),
             ..Default::default()
         };
         let mut saw_any = false;
-        for msg in decoder.by_ref() {
+        // rerun's decoder (arrow's IPC reader under it) can panic on damaged bytes: that is
+        // a decoding error here, and the decoder is not asked for more after it.
+        let mut broken = false;
+        while !broken {
+            let next = contain_panic(|| decoder.next().map(|m| m.map_err(|e| e.to_string())))
+                .unwrap_or_else(|panic| {
+                    broken = true;
+                    Some(Err(format!("rerun's decoder failed on it: {panic}")))
+                });
+            let Some(msg) = next else { break };
             let msg = match msg {
                 Ok(m) => m,
                 Err(e) if saw_any => {
-                    out.truncated = Some(e.to_string());
+                    out.truncated = Some(e);
                     break;
                 }
-                Err(e) => return Err(corrupt(e.to_string())),
+                Err(e) => return Err(corrupt(e)),
             };
             saw_any = true;
             let app = msg.store_id().application_id().to_string();
@@ -92,10 +110,15 @@ impl Recording {
             }
             match msg {
                 LogMsg::ArrowMsg(store, arrow) if !store.is_blueprint() => {
-                    match Chunk::from_arrow_msg(&arrow) {
+                    let chunk =
+                        contain_panic(|| Chunk::from_arrow_msg(&arrow).map_err(|e| e.to_string()))
+                            .unwrap_or_else(|panic| {
+                                Err(format!("rerun's decoder failed on it: {panic}"))
+                            });
+                    match chunk {
                         Ok(chunk) => out.chunks.push(chunk),
                         Err(e) => {
-                            out.truncated = Some(e.to_string());
+                            out.truncated = Some(e);
                             break;
                         }
                     }
@@ -109,7 +132,9 @@ impl Recording {
             }
         }
         if !saw_any {
-            return Err(corrupt("the file holds no messages".into()));
+            return Err(corrupt(
+                cut.unwrap_or_else(|| "the file holds no messages".into()),
+            ));
         }
         let read = decoder.num_bytes_processed();
         if out.truncated.is_none() && read < file_len {
@@ -310,4 +335,171 @@ fn chunk_rows<C: rerun::Component + Clone>(
             (stamp, batch.to_vec())
         })
         .collect()
+}
+
+/// The most one recorded message may decompress to, bytes (rivernav's are a few MB).
+const MAX_DECOMPRESSED: u64 = 256 << 20;
+
+/// The fields of rerun's `ArrowMsg` protobuf (`rerun.log_msg.v1alpha1`) that its decoding
+/// trusts; the others are skipped.
+#[derive(Clone, PartialEq, prost::Message)]
+struct ArrowMsgSize {
+    /// `rerun.common.v1alpha1.Compression`: 2 is LZ4.
+    #[prost(int32, tag = "2")]
+    compression: i32,
+    #[prost(uint64, tag = "3")]
+    uncompressed_size: u64,
+    /// An Arrow IPC stream (LZ4-compressed with compression 2).
+    #[prost(bytes = "vec", tag = "5")]
+    payload: Vec<u8>,
+}
+
+/// What is wrong with an Arrow message whose sizes would make rerun's decoder (and arrow's
+/// IPC reader under it) allocate more than the message holds: a decompressed size beyond
+/// what LZ4 gives, or an IPC message claiming metadata or a body beyond the stream's end.
+/// `None` when it is sound, or broken in a way the decoder reports without allocating.
+fn oversized_arrow(body: &[u8]) -> Option<String> {
+    use prost::Message as _;
+    let m = ArrowMsgSize::decode(body).ok()?;
+    if m.compression != 2 {
+        return ipc_overrun(&m.payload);
+    }
+    let most = (m.payload.len() as u64)
+        .saturating_mul(255)
+        .min(MAX_DECOMPRESSED);
+    if m.uncompressed_size > most {
+        return Some(format!(
+            "it claims to decompress to {} bytes from {}, beyond what LZ4 gives (255:1, at most {MAX_DECOMPRESSED} bytes)",
+            m.uncompressed_size,
+            m.payload.len()
+        ));
+    }
+    let data = lz4_flex::block::decompress(&m.payload, m.uncompressed_size as usize).ok()?;
+    ipc_overrun(&data)
+}
+
+/// The first message of the Arrow IPC stream `data` whose metadata or body runs past the
+/// stream's end (arrow allocates the claimed length before reading it).
+fn ipc_overrun(data: &[u8]) -> Option<String> {
+    let word = |at: usize| Some(i32::from_le_bytes(data.get(at..at + 4)?.try_into().ok()?));
+    let mut at = 0usize;
+    while let Some(first) = word(at) {
+        // A continuation marker, then the length; or the length alone (older streams).
+        let (meta_len, meta_at) = if first == -1 {
+            (word(at + 4)?, at + 8)
+        } else {
+            (first, at + 4)
+        };
+        if meta_len <= 0 {
+            return None;
+        }
+        let room = data.len().saturating_sub(meta_at);
+        let meta_len = meta_len as usize;
+        if meta_len > room {
+            return Some(format!(
+                "its Arrow message at byte {at} claims {meta_len} bytes of metadata, {room} follow"
+            ));
+        }
+        let message = arrow::ipc::root_as_message(&data[meta_at..meta_at + meta_len]).ok()?;
+        let body_at = meta_at + meta_len;
+        let room = (data.len() - body_at) as i64;
+        let body = message.bodyLength();
+        if body < 0 || body > room {
+            return Some(format!(
+                "its Arrow message at byte {at} claims a body of {body} bytes, {room} follow"
+            ));
+        }
+        at = body_at + body as usize;
+    }
+    None
+}
+
+/// How many of the file's `len` bytes the decoder may be given, and why it may not have the
+/// rest: the file's framing (stream headers, message headers, footers) walked as rerun's
+/// decoder walks it, stopping before a message that claims more bytes than the file holds,
+/// or an Arrow message that claims to decompress to more than LZ4 can give. The decoder
+/// allocates both claims before reading, so a crafted length could make it ask for exabytes. Wherever the framing is not understood, the decoder is left to say so.
+fn framed_len(file: &mut File, len: u64) -> std::io::Result<(u64, Option<String>)> {
+    enum Expect {
+        Stream,
+        Message,
+        Footer,
+    }
+    let mut at = 0u64;
+    let mut expect = Expect::Stream;
+    let mut header = [0u8; MessageHeader::ENCODED_SIZE_BYTES];
+    loop {
+        match expect {
+            Expect::Stream => {
+                let mut stream = [0u8; StreamHeader::ENCODED_SIZE_BYTES];
+                if len - at < stream.len() as u64 {
+                    return Ok((len, None));
+                }
+                file.seek(SeekFrom::Start(at))?;
+                file.read_exact(&mut stream)?;
+                let valid = StreamHeader::from_rrd_bytes(&stream)
+                    .and_then(|h| h.to_version_and_options())
+                    .is_ok();
+                if !valid {
+                    return Ok((len, None));
+                }
+                at += stream.len() as u64;
+                expect = Expect::Message;
+            }
+            Expect::Message => {
+                if len - at < header.len() as u64 {
+                    return Ok((len, None));
+                }
+                file.seek(SeekFrom::Start(at))?;
+                file.read_exact(&mut header)?;
+                let Ok(h) = MessageHeader::from_rrd_bytes(&header) else {
+                    // Perhaps a concatenated recording's stream header, as the decoder tries.
+                    expect = Expect::Stream;
+                    continue;
+                };
+                let room = len - at - header.len() as u64;
+                if h.len > room {
+                    let reason = format!(
+                        "it ends in the middle of the message at byte {at}: the message claims {} bytes, {room} follow",
+                        h.len
+                    );
+                    return Ok((at, Some(reason)));
+                }
+                if h.kind == MessageKind::ArrowMsg {
+                    let mut body = vec![0u8; h.len as usize];
+                    file.read_exact(&mut body)?;
+                    if let Some(why) = oversized_arrow(&body) {
+                        return Ok((
+                            at,
+                            Some(format!("the message at byte {at} is damaged: {why}")),
+                        ));
+                    }
+                }
+                at += header.len() as u64 + h.len;
+                if h.kind == MessageKind::End {
+                    expect = Expect::Footer;
+                }
+            }
+            Expect::Footer => {
+                let mut footer = [0u8; StreamFooter::ENCODED_SIZE_BYTES];
+                if len - at < footer.len() as u64 {
+                    return Ok((len, None));
+                }
+                file.seek(SeekFrom::Start(at))?;
+                file.read_exact(&mut footer)?;
+                // Its last 12 bytes: "RRF2", "FOOT", the entry count (rerun writes one, and
+                // the decoder reserves room for the count before it checks it).
+                let [.., a, b, c, d] = footer;
+                let entries = u32::from_le_bytes([a, b, c, d]);
+                if footer[20..28] == *b"RRF2FOOT" && entries > 1 {
+                    let reason = format!(
+                        "the stream footer at byte {at} claims {entries} entries, where rerun writes one"
+                    );
+                    return Ok((at, Some(reason)));
+                }
+                at += footer.len() as u64;
+                expect = Expect::Stream;
+            }
+        }
+    }
 }

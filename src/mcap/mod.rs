@@ -11,7 +11,7 @@ mod source;
 pub use decode::{FRAME_HEIGHT, FRAME_WIDTH, decode_frame, to_controller_size};
 pub use export::{ExportReport, YawRates, export_flight};
 pub use replay::{ReplayOptions, ReplayReport, SkippedFrame, replay};
-pub use source::{ImageKind, ImageTopic, McapSource};
+pub use source::{ImageKind, ImageTopic, McapSource, Message};
 
 use std::path::PathBuf;
 

@@ -14,6 +14,7 @@ use ::mcap::sans_io::{
 };
 
 use super::McapError;
+use crate::errors::contain_panic;
 
 /// How a channel's images are encoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -307,7 +308,7 @@ impl McapSource {
     }
 
     /// The messages of `topic` in file order, `Err` (once, last) where reading fails.
-    pub(super) fn messages<'a>(
+    pub fn messages<'a>(
         &self,
         topic: &'a ImageTopic,
     ) -> Result<impl Iterator<Item = Result<Message, String>> + 'a, McapError> {
@@ -350,7 +351,7 @@ impl McapSource {
 }
 
 /// One message of the file, copied out of its chunk.
-pub(super) struct Message {
+pub struct Message {
     /// Its channel's id.
     pub channel: u16,
     /// When it was logged, in nanoseconds.
@@ -372,7 +373,13 @@ struct Records {
 impl Records {
     fn next(&mut self) -> Option<Result<Message, String>> {
         while !self.failed {
-            let event = match self.reader.next_event()? {
+            // The reader's arithmetic on lengths from the file can overflow (a panic where
+            // overflow checks are on): that is a damaged file, read no further.
+            let event = match contain_panic(|| self.reader.next_event()) {
+                Ok(event) => event?,
+                Err(panic) => return self.fail(format!("the MCAP reader failed on it: {panic}")),
+            };
+            let event = match event {
                 Ok(event) => event,
                 Err(e) => return self.fail(e.to_string()),
             };
