@@ -11,7 +11,11 @@ use std::process::Command;
 
 /// `rivernav fly --json` with `args` and the thread counts; returns the trajectory hash.
 fn trajectory(args: &[&str], threads: Option<usize>) -> String {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_rivernav"));
+    trajectory_of(Command::new(env!("CARGO_BIN_EXE_rivernav")), args, threads)
+}
+
+/// The trajectory hash of `rivernav fly --json` with `args`, run by `cmd`.
+fn trajectory_of(mut cmd: Command, args: &[&str], threads: Option<usize>) -> String {
     cmd.arg("fly").args(args).arg("--json");
     if let Some(t) = threads {
         cmd.env("RAYON_NUM_THREADS", t.to_string())
@@ -49,6 +53,23 @@ fn a_flight_is_the_same_on_one_two_and_four_threads() {
     }
 }
 
+/// QEMU's user-mode emulator, whose `max` CPU has AVX2 and FMA but no AVX-512 (`.ci/run`
+/// installs it).
+const QEMU: &str = "qemu-x86_64";
+
+#[test]
+fn the_pilots_hash_holds_on_a_cpu_without_avx512() {
+    let probe = Command::new(QEMU).arg("--version").output();
+    assert!(
+        probe.is_ok_and(|o| o.status.success()),
+        "{QEMU} is needed to run rivernav on a CPU without AVX-512: apt-get install qemu-user"
+    );
+    let mut cmd = Command::new(QEMU);
+    cmd.args(["-cpu", "max", env!("CARGO_BIN_EXE_rivernav")]);
+    let expert = ["--map", "map5", "--pilot", "expert", "--seed", "3"];
+    assert_eq!(trajectory_of(cmd, &expert, None), EXPERT_MAP5_SEED3);
+}
+
 #[test]
 fn known_flights_keep_their_trajectory_hashes() {
     let expert = ["--map", "map5", "--pilot", "expert", "--seed", "3"];
@@ -73,4 +94,80 @@ fn known_flights_keep_their_trajectory_hashes() {
             "vae's vector was taken with AVX-512 and Mesa 25.0.7; here avx512f={avx512}, Mesa '{mesa}': hash {vae}"
         );
     }
+}
+
+/// The shipped e2e and vae controllers' commands on 12 fixed frames (a seeded pattern over
+/// a sky-to-water gradient), deg/s, and whether this CPU has AVX-512.
+fn network_commands() -> (bool, Vec<f32>) {
+    use rivernav::observation::{Frame, Observation};
+    use rivernav::policy::ControllerKind;
+    let mut commands = Vec::new();
+    for kind in [ControllerKind::E2e, ControllerKind::Vae] {
+        let mut controller = kind.load(None).unwrap().controller;
+        for i in 0..12u32 {
+            let rgb = (0..320 * 240 * 3u32)
+                .map(|p| {
+                    let (x, y) = (p / 3 % 320, p / 3 / 320);
+                    (y / 2 + (x * 7 + y * 13 + i * 31 + p % 3 * 57) % 61) as u8
+                })
+                .collect();
+            let frame = Frame {
+                width: 320,
+                height: 240,
+                rgb,
+            };
+            let obs = Observation {
+                t_s: i as f32 * 0.1,
+                frame: Some(&frame),
+            };
+            commands.push(controller.command(&obs));
+        }
+    }
+    (std::arch::is_x86_feature_detected!("avx512f"), commands)
+}
+
+/// Prints `network_commands` for `network_commands_agree_with_and_without_avx512`, which
+/// runs this test binary under QEMU.
+#[test]
+#[ignore = "run under QEMU by network_commands_agree_with_and_without_avx512"]
+fn print_network_commands() {
+    println!(
+        "COMMANDS {}",
+        serde_json::to_string(&network_commands()).unwrap()
+    );
+}
+
+/// The networks' commands differ between gemm's AVX-512 and AVX2 kernels only in their last
+/// bits: the bound the docs state.
+const KERNEL_BOUND_DPS: f32 = 1e-4;
+
+#[test]
+fn network_commands_agree_with_and_without_avx512() {
+    let (_, native) = network_commands();
+    let out = Command::new(QEMU)
+        .args(["-cpu", "max"])
+        .arg(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "print_network_commands",
+            "--ignored",
+            "--nocapture",
+        ])
+        .output()
+        .expect("qemu-x86_64 (apt-get install qemu-user)");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("COMMANDS "))
+        .unwrap_or_else(|| panic!("{stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+    let (avx512, emulated): (bool, Vec<f32>) = serde_json::from_str(line).unwrap();
+    assert!(!avx512, "QEMU's CPU was to lack AVX-512");
+    let worst = native
+        .iter()
+        .zip(&emulated)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    eprintln!("largest difference without AVX-512: {worst:e} deg/s");
+    assert_eq!(native.len(), emulated.len());
+    assert!(worst <= KERNEL_BOUND_DPS, "{native:?}\n{emulated:?}");
 }
