@@ -230,3 +230,36 @@ fn min_distance_gates_ci_and_the_recording_is_kept() {
     ]);
     assert!(ok.status.success());
 }
+
+/// The recordings the fuzzer made (tests/fuzz/crashes/rrd/): each claims more than it holds,
+/// and is read up to the claim or refused, by name, with what was claimed.
+#[test]
+fn recordings_claiming_more_than_they_hold_are_cut_there_or_refused_by_name() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz/crashes/rrd");
+    for (file, said) in [
+        ("message-claiming-exabytes.rrd", "claims"),
+        ("arrow-metadata-claiming-2gb.rrd", "bytes of metadata"),
+        (
+            "footer-claiming-billions-of-entries.rrd",
+            "entries, where rerun writes one",
+        ),
+        (
+            "arrow-buffer-beyond-its-body.rrd",
+            "rerun's decoder failed on it",
+        ),
+    ] {
+        let path = dir.join(file);
+        let why = match Recording::read(&path) {
+            Ok(rec) => rec
+                .truncated
+                .unwrap_or_else(|| panic!("{file}: read whole")),
+            Err(e @ ReadError::Corrupt { .. }) => {
+                let text = e.to_string();
+                assert!(text.contains(file), "{text}");
+                text
+            }
+            Err(e) => panic!("{file}: {e}"),
+        };
+        assert!(why.contains(said), "{file}: {why}");
+    }
+}

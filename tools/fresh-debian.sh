@@ -16,16 +16,26 @@ root="${2:-$(mktemp -d /tmp/rivernav-fresh-"$suite".XXXX)}"
 project="$(cd "$(dirname "$0")/.." && pwd)"
 rustup_home="${RUSTUP_HOME:-$HOME/.rustup}"
 toolchain="$(dirname "$(dirname "$(rustup which rustc)")")"
+# Ubuntu's universe holds xdotool and qemu-user, as on any Ubuntu install; Debian 12's
+# debootstrap has no noble script, and gutsy's is Ubuntu's generic one.
+components=main
+script=""
 case "$suite" in
   bookworm) mirror=http://deb.debian.org/debian ;;
-  noble) mirror=http://archive.ubuntu.com/ubuntu ;;
+  noble)
+    mirror=http://archive.ubuntu.com/ubuntu
+    components=main,universe
+    [ -e /usr/share/debootstrap/scripts/noble ] || script=/usr/share/debootstrap/scripts/gutsy
+    ;;
   *) echo "unknown suite '$suite': use bookworm or noble" >&2; exit 2 ;;
 esac
 [ "$(id -u)" -eq 0 ] || { echo "run as root (debootstrap, chroot)" >&2; exit 2; }
 command -v debootstrap >/dev/null || apt-get install -y -qq debootstrap
+command -v zstd >/dev/null || apt-get install -y -qq zstd  # Ubuntu's packages are zstd
 
 if [ ! -x "$root/usr/bin/sudo" ]; then
-  debootstrap --variant=minbase --include=sudo,git "$suite" "$root" "$mirror"
+  debootstrap --variant=minbase --components="$components" --include=sudo,git \
+    "$suite" "$root" "$mirror" $script
 fi
 chroot "$root" id ci >/dev/null 2>&1 || chroot "$root" useradd -m -s /bin/bash ci
 echo 'ci ALL=(ALL) NOPASSWD:ALL' > "$root/etc/sudoers.d/ci"

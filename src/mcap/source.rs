@@ -148,7 +148,12 @@ impl McapSource {
             channels: Vec::new(),
             truncated: None,
         };
-        match read_summary(&mut file) {
+        let summary = contain_panic(|| read_summary(&mut file)).unwrap_or_else(|panic| {
+            Err(::mcap::McapError::Io(std::io::Error::other(format!(
+                "the MCAP reader failed on it: {panic}"
+            ))))
+        });
+        match summary {
             Ok(Some(summary)) => source.channels_from_summary(&summary),
             Ok(None) => source.scan_channels("it has no summary (it may have been cut short)")?,
             Err(e) => source.scan_channels(&format!(

@@ -10,6 +10,7 @@ use tract_onnx::prelude::*;
 use super::OnnxError;
 use super::contract::{CONTRACT_KEY, Contract};
 use super::packed_graph::PackedGraph;
+use crate::errors::contain_panic;
 use crate::files::sha256_hex;
 use crate::observation::Frame;
 
@@ -69,8 +70,15 @@ impl OnnxModel {
             what: what.to_string(),
             reason,
         };
-        let proto = tract_onnx::onnx()
-            .proto_model_for_read(&mut &bytes[..])
+        // tract can panic on a graph it does not expect (a name no node defines): that is
+        // a broken model, as an error naming it.
+        let proto = contain_panic(|| tract_onnx::onnx().proto_model_for_read(&mut &bytes[..]))
+            .map_err(|p| {
+                bad(
+                    "is not a readable ONNX model",
+                    format!("tract failed on it: {p}"),
+                )
+            })?
             .map_err(|e| bad("is not a readable ONNX model", format!("{e:#}")))?;
         let contract = find_contract(path, &proto)?;
         let inputs = graph_inputs(&proto);
@@ -101,7 +109,9 @@ impl OnnxModel {
             .and_then(|g| g.output.first())
             .map(|o| o.name.clone())
             .ok_or_else(|| bad("has no output", "a controller returns one value".into()))?;
-        let single = plan(&proto, &contract).map_err(|r| bad("cannot be run", r))?;
+        let single = contain_panic(|| plan(&proto, &contract))
+            .unwrap_or_else(|p| Err(format!("tract failed on it: {p}")))
+            .map_err(|r| bad("cannot be run", r))?;
         let packed = PackedGraph::new(&proto, &contract);
         let mut model = Self {
             path: path.to_path_buf(),
@@ -210,9 +220,8 @@ impl OnnxModel {
                 .map_err(|e| fail(format!("{e:#}")))?;
             inputs.push(t.into_tvalue());
         }
-        let out = self
-            .single
-            .run(inputs)
+        let out = contain_panic(|| self.single.run(inputs))
+            .map_err(|p| fail(format!("tract failed on it: {p}")))?
             .map_err(|e| fail(format!("{e:#}")))?;
         let values = out[0]
             .cast_to::<f32>()
