@@ -397,7 +397,14 @@ impl Records {
                     }
                 }
                 LinearReadEvent::Record { data, opcode } => {
-                    match ::mcap::parse_record(opcode, data) {
+                    // `parse_record` indexes past a record's end on some damaged records.
+                    let record = contain_panic(|| ::mcap::parse_record(opcode, data))
+                        .unwrap_or_else(|panic| {
+                            Err(::mcap::McapError::Io(std::io::Error::other(format!(
+                                "the MCAP reader failed on it: {panic}"
+                            ))))
+                        });
+                    match record {
                         Ok(Record::Message { header, data }) => {
                             return Some(Ok(Message {
                                 channel: header.channel_id,
