@@ -1,8 +1,6 @@
 //! Reading `.rrd` files back with rerun's own decoder: for merging, checks and tests.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use rerun::external::re_log_encoding::{
@@ -61,7 +59,8 @@ pub struct Recording {
 impl Recording {
     /// Reads a rivernav recording.
     pub fn read(path: &Path) -> Result<Self, ReadError> {
-        let file = std::fs::File::open(path).map_err(|source| ReadError::Open {
+        // Read once, whole: the framing is checked on these bytes, then decoded from them.
+        let bytes = std::fs::read(path).map_err(|source| ReadError::Open {
             path: path.to_path_buf(),
             source,
         })?;
@@ -69,13 +68,10 @@ impl Recording {
             path: path.to_path_buf(),
             reason,
         };
-        let mut file = file;
-        let file_len = file.metadata().map(|m| m.len()).unwrap_or(0);
-        let (whole, cut) = framed_len(&mut file, file_len).map_err(|e| corrupt(e.to_string()))?;
-        file.seek(SeekFrom::Start(0))
-            .map_err(|e| corrupt(e.to_string()))?;
-        let mut decoder = DecoderApp::decode_eager(BufReader::new(file.take(whole)))
-            .map_err(|e| corrupt(e.to_string()))?;
+        let file_len = bytes.len() as u64;
+        let (whole, cut) = framed_len(&bytes);
+        let mut decoder =
+            DecoderApp::decode_eager(&bytes[..whole]).map_err(|e| corrupt(e.to_string()))?;
         let mut out = Recording {
             path: path.to_path_buf(),
             truncated: cut.clone(),
@@ -414,90 +410,81 @@ fn ipc_overrun(data: &[u8]) -> Option<String> {
     None
 }
 
-/// How many of the file's `len` bytes the decoder may be given, and why it may not have the
+/// How many of the file's bytes the decoder may be given, and why it may not have the
 /// rest: the file's framing (stream headers, message headers, footers) walked as rerun's
 /// decoder walks it, stopping before a message that claims more bytes than the file holds,
-/// or an Arrow message that claims to decompress to more than LZ4 can give. The decoder
-/// allocates both claims before reading, so a crafted length could make it ask for exabytes. Wherever the framing is not understood, the decoder is left to say so.
-fn framed_len(file: &mut File, len: u64) -> std::io::Result<(u64, Option<String>)> {
+/// an Arrow message whose sizes claim more than it holds, or a footer claiming more than one
+/// entry. The decoder allocates such claims before reading, so a crafted length could make
+/// it ask for exabytes. Wherever the framing is not understood, the decoder is left to say so.
+fn framed_len(bytes: &[u8]) -> (usize, Option<String>) {
     enum Expect {
         Stream,
         Message,
         Footer,
     }
-    let mut at = 0u64;
+    let mut at = 0usize;
     let mut expect = Expect::Stream;
-    let mut header = [0u8; MessageHeader::ENCODED_SIZE_BYTES];
     loop {
         match expect {
             Expect::Stream => {
-                let mut stream = [0u8; StreamHeader::ENCODED_SIZE_BYTES];
-                if len - at < stream.len() as u64 {
-                    return Ok((len, None));
-                }
-                file.seek(SeekFrom::Start(at))?;
-                file.read_exact(&mut stream)?;
-                let valid = StreamHeader::from_rrd_bytes(&stream)
+                let Some(stream) = bytes.get(at..at + StreamHeader::ENCODED_SIZE_BYTES) else {
+                    return (bytes.len(), None);
+                };
+                let valid = StreamHeader::from_rrd_bytes(stream)
                     .and_then(|h| h.to_version_and_options())
                     .is_ok();
                 if !valid {
-                    return Ok((len, None));
+                    return (bytes.len(), None);
                 }
-                at += stream.len() as u64;
+                at += stream.len();
                 expect = Expect::Message;
             }
             Expect::Message => {
-                if len - at < header.len() as u64 {
-                    return Ok((len, None));
-                }
-                file.seek(SeekFrom::Start(at))?;
-                file.read_exact(&mut header)?;
-                let Ok(h) = MessageHeader::from_rrd_bytes(&header) else {
+                let Some(header) = bytes.get(at..at + MessageHeader::ENCODED_SIZE_BYTES) else {
+                    return (bytes.len(), None);
+                };
+                let Ok(h) = MessageHeader::from_rrd_bytes(header) else {
                     // Perhaps a concatenated recording's stream header, as the decoder tries.
                     expect = Expect::Stream;
                     continue;
                 };
-                let room = len - at - header.len() as u64;
-                if h.len > room {
+                let body_at = at + header.len();
+                let room = bytes.len() - body_at;
+                if h.len > room as u64 {
                     let reason = format!(
                         "it ends in the middle of the message at byte {at}: the message claims {} bytes, {room} follow",
                         h.len
                     );
-                    return Ok((at, Some(reason)));
+                    return (at, Some(reason));
                 }
-                if h.kind == MessageKind::ArrowMsg {
-                    let mut body = vec![0u8; h.len as usize];
-                    file.read_exact(&mut body)?;
-                    if let Some(why) = oversized_arrow(&body) {
-                        return Ok((
-                            at,
-                            Some(format!("the message at byte {at} is damaged: {why}")),
-                        ));
-                    }
+                let body = &bytes[body_at..body_at + h.len as usize];
+                if h.kind == MessageKind::ArrowMsg
+                    && let Some(why) = oversized_arrow(body)
+                {
+                    return (
+                        at,
+                        Some(format!("the message at byte {at} is damaged: {why}")),
+                    );
                 }
-                at += header.len() as u64 + h.len;
+                at = body_at + body.len();
                 if h.kind == MessageKind::End {
                     expect = Expect::Footer;
                 }
             }
             Expect::Footer => {
-                let mut footer = [0u8; StreamFooter::ENCODED_SIZE_BYTES];
-                if len - at < footer.len() as u64 {
-                    return Ok((len, None));
-                }
-                file.seek(SeekFrom::Start(at))?;
-                file.read_exact(&mut footer)?;
+                let Some(footer) = bytes.get(at..at + StreamFooter::ENCODED_SIZE_BYTES) else {
+                    return (bytes.len(), None);
+                };
                 // Its last 12 bytes: "RRF2", "FOOT", the entry count (rerun writes one, and
                 // the decoder reserves room for the count before it checks it).
-                let [.., a, b, c, d] = footer;
-                let entries = u32::from_le_bytes([a, b, c, d]);
+                let entries = u32::from_le_bytes(footer[28..32].try_into().expect("4 bytes"));
                 if footer[20..28] == *b"RRF2FOOT" && entries > 1 {
                     let reason = format!(
                         "the stream footer at byte {at} claims {entries} entries, where rerun writes one"
                     );
-                    return Ok((at, Some(reason)));
+                    return (at, Some(reason));
                 }
-                at += footer.len() as u64;
+                at += footer.len();
                 expect = Expect::Stream;
             }
         }
