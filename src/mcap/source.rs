@@ -148,11 +148,7 @@ impl McapSource {
             channels: Vec::new(),
             truncated: None,
         };
-        let summary = contain_panic(|| read_summary(&mut file)).unwrap_or_else(|panic| {
-            Err(::mcap::McapError::Io(std::io::Error::other(format!(
-                "the MCAP reader failed on it: {panic}"
-            ))))
-        });
+        let summary = contain_panic(|| read_summary(&mut file)).unwrap_or_else(reader_panic);
         match summary {
             Ok(Some(summary)) => source.channels_from_summary(&summary),
             Ok(None) => source.scan_channels("it has no summary (it may have been cut short)")?,
@@ -399,11 +395,7 @@ impl Records {
                 LinearReadEvent::Record { data, opcode } => {
                     // `parse_record` indexes past a record's end on some damaged records.
                     let record = contain_panic(|| ::mcap::parse_record(opcode, data))
-                        .unwrap_or_else(|panic| {
-                            Err(::mcap::McapError::Io(std::io::Error::other(format!(
-                                "the MCAP reader failed on it: {panic}"
-                            ))))
-                        });
+                        .unwrap_or_else(reader_panic);
                     match record {
                         Ok(Record::Message { header, data }) => {
                             return Some(Ok(Message {
@@ -468,4 +460,11 @@ fn read_summary(file: &mut File) -> ::mcap::McapResult<Option<::mcap::Summary>> 
         }
     }
     Ok(reader.finish())
+}
+
+/// A panic of the `mcap` crate's reader on a damaged file, as its error.
+fn reader_panic<T>(panic: String) -> ::mcap::McapResult<T> {
+    Err(::mcap::McapError::Io(std::io::Error::other(format!(
+        "the MCAP reader failed on it: {panic}"
+    ))))
 }
