@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::cpu::Cpu;
 use crate::features::FeatureExtractor;
@@ -117,6 +117,82 @@ pub struct TrainingThroughput {
     pub head_images_per_s: f64,
 }
 
+/// The peer framework's training of the same β-VAE (`tools/vae_training_peer.py`: the
+/// network, objective, optimiser and batch of `nets::vae`, in PyTorch).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PeerTraining {
+    /// The framework and its version, as the script reports them.
+    pub framework: String,
+    /// Threads it was given (rayon's, the same as rivernav's).
+    pub threads: usize,
+    /// Images per second over its timed epoch, after one untimed epoch.
+    pub images_per_s: f64,
+}
+
+/// Why the peer's training could not be measured.
+#[derive(Debug, thiserror::Error)]
+pub enum PeerError {
+    /// The script could not be written or its interpreter started.
+    #[error("could not run the peer's training with {python}")]
+    Start {
+        /// The interpreter.
+        python: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The script failed or printed no result.
+    #[error("the peer's training with {python} failed: {tail}")]
+    Failed {
+        /// The interpreter.
+        python: String,
+        /// The last lines it printed.
+        tail: String,
+    },
+}
+
+const PEER_SCRIPT: &str = include_str!("../../tools/vae_training_peer.py");
+
+/// Runs the peer script with `python` on `images` images, batch 64, rayon's threads.
+pub fn bench_peer_training(python: &str, images: usize) -> Result<PeerTraining, PeerError> {
+    let start_err = |source| PeerError::Start {
+        python: python.to_string(),
+        source,
+    };
+    let scratch = std::env::temp_dir().join(format!("rivernav-bench-peer-{}", std::process::id()));
+    let script = scratch.join("vae_training_peer.py");
+    std::fs::create_dir_all(&scratch)
+        .and_then(|()| std::fs::write(&script, PEER_SCRIPT))
+        .map_err(start_err)?;
+    let out = std::process::Command::new(python)
+        .arg(&script)
+        .args(["--images", &images.to_string(), "--epochs", "1"])
+        .args(["--threads", &rayon::current_num_threads().to_string()])
+        .output()
+        .map_err(start_err);
+    let _ = std::fs::remove_dir_all(&scratch);
+    let out = out?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let parsed = text
+        .lines()
+        .rev()
+        .find_map(|l| serde_json::from_str(l).ok());
+    match parsed {
+        Some(peer) if out.status.success() => Ok(peer),
+        _ => {
+            let err = String::from_utf8_lossy(&out.stderr);
+            let lines: Vec<&str> = err.lines().chain(text.lines()).collect();
+            Err(PeerError::Failed {
+                python: python.to_string(),
+                tail: format!(
+                    "{} ({})",
+                    lines[lines.len().saturating_sub(5)..].join(" | "),
+                    out.status
+                ),
+            })
+        }
+    }
+}
+
 /// Trains each network for one epoch of `images` synthetic images in minibatches of
 /// `batch_size` (candle's threads) and reports images per second.
 pub fn bench_training(images: usize, batch_size: usize) -> Result<TrainingThroughput, TrainError> {
@@ -199,6 +275,9 @@ pub struct ControllersBench {
     pub onnx_runtime: [String; 2],
     /// Training throughput (none when skipped).
     pub training: Option<TrainingThroughput>,
+    /// The peer framework's β-VAE training on as many images, run after rivernav's (none
+    /// unless asked for).
+    pub peer_training: Option<PeerTraining>,
     /// The CPU.
     pub cpu: Cpu,
 }
@@ -215,6 +294,9 @@ pub enum ControllersBenchError {
     /// Training failed.
     #[error(transparent)]
     Train(#[from] TrainError),
+    /// The peer's training could not be measured.
+    #[error(transparent)]
+    Peer(#[from] PeerError),
     /// candle failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
@@ -227,10 +309,12 @@ impl From<ControllerError> for ControllersBenchError {
 }
 
 /// Times each shipped controller `iterations` times per thread setting on synthetic
-/// frames, and training on `train_images` images (0: skip).
+/// frames, and training on `train_images` images (0: skip), also with the peer framework
+/// when `peer_python` names its interpreter.
 pub fn bench_controllers(
     iterations: usize,
     train_images: usize,
+    peer_python: Option<&str>,
 ) -> Result<ControllersBench, ControllersBenchError> {
     let frames = synthetic_frames();
     let small: Vec<Frame> = frames.iter().map(input_frame).collect();
@@ -297,6 +381,10 @@ pub fn bench_controllers(
         candle: [e2e, vae],
         training: (train_images > 0)
             .then(|| bench_training(train_images, 64))
+            .transpose()?,
+        peer_training: peer_python
+            .filter(|_| train_images > 0)
+            .map(|python| bench_peer_training(python, train_images))
             .transpose()?,
         cpu: Cpu::here(),
     })

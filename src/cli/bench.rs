@@ -121,6 +121,10 @@ pub struct ControllersArgs {
     /// Images per training-throughput run (one epoch at batch 64, all threads; 0: skip).
     #[arg(long, default_value_t = 640)]
     train_images: usize,
+    /// Also time the same β-VAE's training in PyTorch with this Python (it needs `torch`;
+    /// `tools/vae_training_peer.py`), on as many images and threads.
+    #[arg(long, value_name = "PYTHON")]
+    peer_python: Option<String>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -385,7 +389,7 @@ fn record(a: &RecordArgs) -> anyhow::Result<()> {
 
 /// `bench controllers`.
 fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
-    let b = bench_controllers(a.iterations, a.train_images)?;
+    let b = bench_controllers(a.iterations, a.train_images, a.peer_python.as_deref())?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&b)?);
         return Ok(());
@@ -396,6 +400,15 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
             "training (batch 64, all threads): vae {:.0}, e2e {:.0}, head {:.0} images/s",
             t.vae_images_per_s, t.e2e_images_per_s, t.head_images_per_s
         );
+        if let Some(p) = &b.peer_training {
+            println!(
+                "  the same β-VAE in {} ({} threads): {:.0} images/s; rivernav is {:.2}× it",
+                p.framework,
+                p.threads,
+                p.images_per_s,
+                t.vae_images_per_s / p.images_per_s
+            );
+        }
     }
     println!(
         "{:>8} {:>8} {:>10} {:>8} {:>14}",

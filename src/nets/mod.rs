@@ -4,7 +4,9 @@
 //! hand-written input gradients (`packed`), class activation maps (`cam`) and the candle
 //! Grad-CAM reference (`gradcam`), weight files (`weights`, `ridge_file`) and training.
 
+mod bce;
 mod cam;
+mod conv_ops;
 mod gradcam;
 mod mlp_head;
 pub(crate) mod net_input;
@@ -17,6 +19,7 @@ mod train;
 mod vae;
 mod weights;
 
+pub use bce::bce_with_logits_per_image;
 pub use cam::{GradCam, Heatmap, cam_from_gradient, upsample_bilinear};
 pub(crate) use cam::{at_input, explained_sign};
 pub use gradcam::{grad_cam_at, resnet8_grad_cam, vae_grad_cam};
@@ -35,8 +38,5 @@ pub use train::{
     Progress, TrainConfig, TrainError, encode_latents, train_e2e, train_head,
     train_head_on_latents, train_vae,
 };
-pub use vae::{
-    BetaVae, VaeConfig, VaeDecoderFast, VaeEncoder, VaeEncoderFast, VaeLoss,
-    bce_with_logits_per_image,
-};
+pub use vae::{BetaVae, VaeConfig, VaeDecoderFast, VaeEncoder, VaeEncoderFast, VaeLoss};
 pub use weights::{EpochLoss, Model, ModelMeta, Network, TrainingData, WeightsError, sidecar_path};

@@ -1,7 +1,7 @@
 //! The networks' batch-1 inference path: layers packed once from the trained candle tensors
 //! into matrices for candle's `gemm` crate, images kept channels last (HWC) so that im2col is
 //! a few contiguous copies, bias folded into the product, ReLU applied in place, buffers
-//! reused from frame to frame. Training and Grad-CAM stay on candle's autograd.
+//! reused from frame to frame. Training and Grad-CAM stay on candle's autograd (with `conv_ops`).
 
 use candle_core::Result;
 use gemm::Parallelism;

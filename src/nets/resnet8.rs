@@ -21,6 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Heatmap;
 use super::cam::{cam_from_gradient, explained_sign};
+use super::conv_ops;
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
 use super::packed::{self, ChannelAffine, PackedConv, PackedLinear, Scratch};
 use super::weights::{Network, regression_output};
@@ -98,9 +99,9 @@ impl ResBlock {
 
     fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
         let h = self.bn1.forward_t(x, train)?.relu()?;
-        let h = self.conv1.forward(&h)?;
+        let h = conv_ops::conv2d(&h, &self.conv1, false)?;
         let h = self.bn2.forward_t(&h, train)?.relu()?;
-        self.conv2.forward(&h)? + self.shortcut.forward(x)?
+        conv_ops::conv2d(&h, &self.conv2, false)? + conv_ops::conv2d(x, &self.shortcut, false)?
     }
 
     fn pack(&self) -> Result<FastBlock> {
@@ -164,7 +165,7 @@ impl ResNet8 {
 
     /// The second block's output (`N × 64 × 4 × 4` by default): the map Grad-CAM weighs.
     pub fn gradcam_features(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        let h = self.stem.forward(x)?.max_pool2d(2)?;
+        let h = conv_ops::conv2d(x, &self.stem, false)?.max_pool2d(2)?;
         let h = self.blocks[0].forward_t(&h, train)?;
         self.blocks[1].forward_t(&h, train)
     }

@@ -7,13 +7,14 @@
 //! Training minimises the β-VAE_h objective (Higgins et al. 2017, the paper's [17]) with
 //! β = 10: per image, the binary cross-entropy between input and reconstruction summed over
 //! pixels, plus β times the KL divergence of q(z|x) from N(0, I); both averaged over the
-//! batch. The BCE is computed from logits in its stable form
-//! `max(l, 0) − l·x + ln(1 + e^−|l|)` (candle's own is unstable and averages).
+//! batch. The BCE is computed from logits in its stable form (`bce`).
 
 use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
 
+use super::bce::bce_with_logits_per_image;
+use super::conv_ops;
 use super::net_input::{self, INPUT_NORMALISATION, INPUT_PX};
 use super::packed::{self, PackedConv, PackedLinear, PackedTransposedConv, Scratch};
 use super::weights::Network;
@@ -106,7 +107,7 @@ impl VaeEncoder {
     pub fn features(&self, x: &Tensor) -> Result<Tensor> {
         self.convs
             .iter()
-            .try_fold(x.clone(), |h, conv| conv.forward(&h)?.relu())
+            .try_fold(x.clone(), |h, conv| conv_ops::conv2d(&h, conv, true))
     }
 
     /// From `features` to the latent's mean and log-variance (each `N × 64`).
@@ -180,10 +181,7 @@ impl VaeDecoder {
         let mut h = h.reshape((z.dim(0)?, c, hh, ww))?;
         let last = self.deconvs.len() - 1;
         for (i, deconv) in self.deconvs.iter().enumerate() {
-            h = deconv.forward(&h)?;
-            if i < last {
-                h = h.relu()?;
-            }
+            h = conv_ops::conv_transpose2d(&h, deconv, i < last)?;
         }
         Ok(h)
     }
@@ -285,14 +283,6 @@ impl Network for BetaVae {
     fn input_normalisation(_: &VaeConfig) -> String {
         INPUT_NORMALISATION.to_string()
     }
-}
-
-/// Binary cross-entropy of targets `x` in [0, 1] against `logits`, summed over each image:
-/// `N` values, from the stable form `max(l, 0) − l·x + ln(1 + e^−|l|)`.
-pub fn bce_with_logits_per_image(logits: &Tensor, x: &Tensor) -> Result<Tensor> {
-    let softplus_tail = (logits.abs()?.neg()?.exp()? + 1.0)?.log()?;
-    let per_pixel = ((logits.relu()? - (logits * x)?)? + softplus_tail)?;
-    per_pixel.flatten_from(1)?.sum(1)
 }
 
 /// The encoder packed for batch-1 inference (see `fast`): image → latent mean.

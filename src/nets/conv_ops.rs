@@ -1,0 +1,872 @@
+//! The networks' convolutions over a batch, as candle custom ops: im2col or col2im around
+//! `gemm` products, images spread over rayon's threads, bias and ReLU fused, and backward
+//! passes made of the same kernels. candle's own CPU `conv_transpose2d` is a direct loop,
+//! and its convolution's backward pass runs through it, which kept β-VAE training at 64–66
+//! images/s; training, Grad-CAM and the batch forward of every network use these instead.
+//!
+//! Layouts are candle's: images NCHW, a convolution's weight `out × in × k × k`, a
+//! transposed convolution's `in × out × k × k`. Kernels are square, without dilation or
+//! groups. A transposed convolution is the adjoint of the convolution with the same
+//! weight, stride and padding, so each op's input gradient is the other op, and both
+//! weight gradients are one kernel (`WeightGrad`). Layers with few positions take several
+//! images into one product. Weight gradients are summed over fixed groups of images and
+//! then in order, so they do not depend on the number of threads.
+
+use candle_core::backend::BackendStorage;
+use candle_core::{
+    CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Device, Layout, Result, Shape, Tensor, bail,
+};
+use candle_nn::{Conv2d, ConvTranspose2d};
+use gemm::Parallelism;
+use rayon::prelude::*;
+
+/// Images per group whose weight gradients are summed on one thread.
+const GRAD_GROUP: usize = 8;
+
+/// `conv` (stride, padding and bias from its config) applied to `x` (`N × C × H × W`),
+/// then a ReLU when `relu`.
+pub fn conv2d(x: &Tensor, conv: &Conv2d, relu: bool) -> Result<Tensor> {
+    let cfg = conv.config();
+    let w = conv.weight();
+    if cfg.dilation != 1 || cfg.groups != 1 {
+        let y = x.apply(conv)?;
+        return if relu { y.relu() } else { Ok(y) };
+    }
+    let op = Layer {
+        g: Geometry::new(cfg.stride, cfg.padding, w)?,
+        kind: Kind::Conv,
+        relu,
+    };
+    x.contiguous()?
+        .apply_op3(w, &bias_of(conv.bias(), w.dim(0)?)?, op)
+}
+
+/// `deconv` (stride, padding and bias from its config) applied to `x` (`N × C × H × W`),
+/// then a ReLU when `relu`.
+pub fn conv_transpose2d(x: &Tensor, deconv: &ConvTranspose2d, relu: bool) -> Result<Tensor> {
+    let cfg = deconv.config();
+    let w = deconv.weight();
+    if cfg.dilation != 1 || cfg.output_padding != 0 {
+        let y = x.apply(deconv)?;
+        return if relu { y.relu() } else { Ok(y) };
+    }
+    let op = Layer {
+        g: Geometry::new(cfg.stride, cfg.padding, w)?,
+        kind: Kind::Transposed,
+        relu,
+    };
+    x.contiguous()?
+        .apply_op3(w, &bias_of(deconv.bias(), w.dim(1)?)?, op)
+}
+
+/// The layer's bias, or zeros for a layer without one.
+fn bias_of(bias: Option<&Tensor>, channels: usize) -> Result<Tensor> {
+    match bias {
+        Some(b) => b.contiguous(),
+        None => Tensor::zeros(channels, DType::F32, &Device::Cpu),
+    }
+}
+
+/// Stride, padding and kernel side of one layer.
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    stride: usize,
+    pad: usize,
+    k: usize,
+}
+
+impl Geometry {
+    fn new(stride: usize, pad: usize, weight: &Tensor) -> Result<Self> {
+        let (_, _, k, k2) = weight.dims4()?;
+        if k != k2 || stride == 0 {
+            bail!("conv_ops: kernel {k}×{k2}, stride {stride}: square kernels, stride ≥ 1 only");
+        }
+        Ok(Self { stride, pad, k })
+    }
+
+    /// The convolution's output side for an input side `n`.
+    fn conv_out(&self, n: usize) -> Result<usize> {
+        match (n + 2 * self.pad).checked_sub(self.k) {
+            Some(d) => Ok(d / self.stride + 1),
+            None => bail!("conv_ops: input side {n} smaller than kernel {}", self.k),
+        }
+    }
+
+    /// The transposed convolution's output side for an input side `n`.
+    fn transposed_out(&self, n: usize) -> Result<usize> {
+        match ((n.max(1) - 1) * self.stride + self.k).checked_sub(2 * self.pad) {
+            Some(d) if d > 0 => Ok(d),
+            _ => bail!("conv_ops: transposed output of side {n} is empty"),
+        }
+    }
+}
+
+/// A convolution's spatial sizes: the image side (`c × h × w`) and the patch side
+/// (`oh × ow` positions).
+#[derive(Debug, Clone, Copy)]
+struct Plane {
+    g: Geometry,
+    c: usize,
+    h: usize,
+    w: usize,
+    oh: usize,
+    ow: usize,
+}
+
+impl Plane {
+    fn image_len(&self) -> usize {
+        self.c * self.h * self.w
+    }
+
+    fn rows(&self) -> usize {
+        self.c * self.g.k * self.g.k
+    }
+
+    fn positions(&self) -> usize {
+        self.oh * self.ow
+    }
+
+    /// For kernel offset `kj`: the outputs `lo..hi` (of `outs`) whose input
+    /// `o·stride + kj − pad` lies inside `0..side`, and the input of `lo`. Serves rows
+    /// and columns alike.
+    fn span(&self, kj: usize, outs: usize, side: usize) -> (usize, usize, usize) {
+        let s = self.g.stride;
+        let lo = self.g.pad.saturating_sub(kj).div_ceil(s);
+        let hi = match (side + self.g.pad).checked_sub(kj + 1) {
+            Some(last) => (last / s + 1).min(outs),
+            None => 0,
+        };
+        let lo = lo.min(hi);
+        (lo, hi, (lo * s + kj).saturating_sub(self.g.pad))
+    }
+
+    /// `col` (`c·k·k × oh·ow`, rows `ld` apart) from one image `x` (`c × h × w`).
+    fn im2col(&self, x: &[f32], col: &mut [f32], ld: usize) {
+        let (k, n, s, ow) = (self.g.k, self.positions(), self.g.stride, self.ow);
+        let spans: Vec<_> = (0..k).map(|kj| self.span(kj, ow, self.w)).collect();
+        for c in 0..self.c {
+            let plane = &x[c * self.h * self.w..][..self.h * self.w];
+            for (ki, (ylo, yhi, iy0)) in (0..k).map(|ki| self.span(ki, self.oh, self.h)).enumerate()
+            {
+                for (kj, &(lo, hi, ix)) in spans.iter().enumerate() {
+                    let row = &mut col[((c * k + ki) * k + kj) * ld..][..n];
+                    row[..ylo * ow].fill(0.0);
+                    row[yhi * ow..].fill(0.0);
+                    for oy in ylo..yhi {
+                        let out = &mut row[oy * ow..][..ow];
+                        out[..lo].fill(0.0);
+                        out[hi..].fill(0.0);
+                        if lo == hi {
+                            continue;
+                        }
+                        let line = &plane[(iy0 + (oy - ylo) * s) * self.w + ix..];
+                        let out = &mut out[lo..hi];
+                        if s == 1 {
+                            out.copy_from_slice(&line[..out.len()]);
+                        } else {
+                            let line = &line[..(out.len() - 1) * s + 1];
+                            for (j, v) in out.iter_mut().enumerate() {
+                                *v = line[j * s];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Adds `col` (`c·k·k × oh·ow`, rows `ld` apart) back into one image `x` (`c × h × w`),
+    /// which it zeroes first.
+    fn col2im(&self, col: &[f32], ld: usize, x: &mut [f32]) {
+        x.fill(0.0);
+        let (k, n, s, ow) = (self.g.k, self.positions(), self.g.stride, self.ow);
+        let spans: Vec<_> = (0..k).map(|kj| self.span(kj, ow, self.w)).collect();
+        for c in 0..self.c {
+            let plane = &mut x[c * self.h * self.w..][..self.h * self.w];
+            for (ki, (ylo, yhi, iy0)) in (0..k).map(|ki| self.span(ki, self.oh, self.h)).enumerate()
+            {
+                for (kj, &(lo, hi, ix)) in spans.iter().enumerate() {
+                    if lo == hi {
+                        continue;
+                    }
+                    let row = &col[((c * k + ki) * k + kj) * ld..][..n];
+                    for oy in ylo..yhi {
+                        let vals = &row[oy * ow..][lo..hi];
+                        let line = &mut plane[(iy0 + (oy - ylo) * s) * self.w + ix..];
+                        let line = &mut line[..(vals.len() - 1) * s + 1];
+                        for (j, v) in vals.iter().enumerate() {
+                            line[j * s] += v;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// A row-major matrix view: its data and its row and column strides.
+#[derive(Clone, Copy)]
+struct View<'a> {
+    data: &'a [f32],
+    rs: isize,
+    cs: isize,
+}
+
+impl<'a> View<'a> {
+    /// `data` as an `_ × cols` row-major matrix.
+    fn rows(data: &'a [f32], cols: usize) -> Self {
+        Self {
+            data,
+            rs: cols as isize,
+            cs: 1,
+        }
+    }
+
+    /// `data`, an `_ × cols` row-major matrix, transposed.
+    fn transposed(data: &'a [f32], cols: usize) -> Self {
+        Self {
+            data,
+            rs: 1,
+            cs: cols as isize,
+        }
+    }
+
+    /// The largest index an `r × c` view reads, plus one.
+    fn extent(&self, r: usize, c: usize) -> usize {
+        (r.max(1) - 1) * self.rs as usize + (c.max(1) - 1) * self.cs as usize + 1
+    }
+}
+
+/// `dst (m × n, row-major) = lhs (m × k) · rhs (k × n)`, plus `dst` when `accumulate`, on
+/// the calling thread.
+fn matmul(m: usize, n: usize, k: usize, dst: &mut [f32], lhs: View, rhs: View, accumulate: bool) {
+    assert!(
+        dst.len() >= m * n
+            && lhs.data.len() >= lhs.extent(m, k)
+            && rhs.data.len() >= rhs.extent(k, n),
+        "conv_ops: matmul operands smaller than {m}×{k} · {k}×{n}"
+    );
+    // SAFETY: the assert keeps every access of the three strided views in bounds, and
+    // `dst` is a unique borrow, so it aliases neither operand.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            accumulate,
+            lhs.data.as_ptr(),
+            lhs.cs,
+            lhs.rs,
+            rhs.data.as_ptr(),
+            rhs.cs,
+            rhs.rs,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            Parallelism::None,
+        );
+    }
+}
+
+/// The contiguous f32 data of a custom op's argument.
+fn data<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
+    let CpuStorage::F32(v) = s else {
+        bail!("conv_ops: {what} must be f32, got {:?}", s.dtype());
+    };
+    match l.contiguous_offsets() {
+        Some((a, b)) => Ok(&v[a..b]),
+        None => bail!("conv_ops: {what} must be contiguous"),
+    }
+}
+
+/// Images per product: enough that a layer with few positions still gives `gemm` a wide
+/// matrix (256 columns), at most `GRAD_GROUP`.
+fn group(pos: usize) -> usize {
+    (256 / pos.max(1)).clamp(1, GRAD_GROUP)
+}
+
+/// `m` images' `o × pos` maps (`block`, image after image) side by side as one
+/// `o × m·pos` matrix in `out`.
+fn gather(block: &[f32], m: usize, o: usize, pos: usize, out: &mut Vec<f32>) {
+    out.resize(o * m * pos, 0.0);
+    for j in 0..m {
+        for c in 0..o {
+            out[(c * m + j) * pos..][..pos].copy_from_slice(&block[(j * o + c) * pos..][..pos]);
+        }
+    }
+}
+
+/// `y_i = W · im2col(x_i)` for each image: the convolution, its input the plane's image.
+fn conv_forward(n: usize, p: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> {
+    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
+    let g = group(pos);
+    let mut y = vec![0.0; n * o * pos];
+    y.par_chunks_mut((g * o * pos).max(1))
+        .enumerate()
+        .for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(col, out), (b, yb)| {
+                let m = yb.len() / (o * pos).max(1);
+                let ld = m * pos;
+                col.resize(rows * ld, 0.0);
+                for j in 0..m {
+                    p.im2col(&x[(b * g + j) * len..][..len], &mut col[j * pos..], ld);
+                }
+                if m == 1 {
+                    matmul(
+                        o,
+                        pos,
+                        rows,
+                        yb,
+                        View::rows(w, rows),
+                        View::rows(col, pos),
+                        false,
+                    );
+                    return;
+                }
+                out.resize(o * ld, 0.0);
+                matmul(
+                    o,
+                    ld,
+                    rows,
+                    out,
+                    View::rows(w, rows),
+                    View::rows(col, ld),
+                    false,
+                );
+                for j in 0..m {
+                    for c in 0..o {
+                        yb[(j * o + c) * pos..][..pos]
+                            .copy_from_slice(&out[(c * m + j) * pos..][..pos]);
+                    }
+                }
+            },
+        );
+    y
+}
+
+/// `x_i = col2im(Wᵀ · y_i)` for each `y_i` (`o × oh·ow`): the transposed convolution, its
+/// output the plane's image.
+fn conv_adjoint(n: usize, p: Plane, o: usize, y: &[f32], w: &[f32]) -> Vec<f32> {
+    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
+    let g = group(pos);
+    let mut x = vec![0.0; n * len];
+    x.par_chunks_mut((g * len).max(1))
+        .enumerate()
+        .for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(col, gathered), (b, xb)| {
+                let m = xb.len() / len.max(1);
+                let ld = m * pos;
+                let yb = &y[b * g * o * pos..][..m * o * pos];
+                let rhs = if m == 1 {
+                    View::rows(yb, pos)
+                } else {
+                    gather(yb, m, o, pos, gathered);
+                    View::rows(gathered, ld)
+                };
+                col.resize(rows * ld, 0.0);
+                matmul(rows, ld, o, col, View::transposed(w, rows), rhs, false);
+                for j in 0..m {
+                    p.col2im(&col[j * pos..], ld, &mut xb[j * len..][..len]);
+                }
+            },
+        );
+    x
+}
+
+/// `Σ_i y_i · im2col(x_i)ᵀ` (`o × c·k·k`): the weight gradient of the convolution from
+/// images `x` and output gradients `y`, or of the transposed convolution with the roles
+/// of the two swapped. Summed per `GRAD_GROUP` images, then over the groups in order.
+fn weight_grad(n: usize, p: Plane, o: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
+    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
+    let g = group(pos);
+    let partials: Vec<Vec<f32>> = (0..n.div_ceil(GRAD_GROUP))
+        .into_par_iter()
+        .map(|b| {
+            let (start, end) = (b * GRAD_GROUP, ((b + 1) * GRAD_GROUP).min(n));
+            let (mut col, mut gathered) = (Vec::new(), Vec::new());
+            let mut dw = vec![0.0; o * rows];
+            for (k, first) in (start..end).step_by(g).enumerate() {
+                let m = g.min(end - first);
+                let ld = m * pos;
+                col.resize(rows * ld, 0.0);
+                for j in 0..m {
+                    p.im2col(&x[(first + j) * len..][..len], &mut col[j * pos..], ld);
+                }
+                let yb = &y[first * o * pos..][..m * o * pos];
+                let lhs = if m == 1 {
+                    View::rows(yb, pos)
+                } else {
+                    gather(yb, m, o, pos, &mut gathered);
+                    View::rows(&gathered, ld)
+                };
+                matmul(o, rows, ld, &mut dw, lhs, View::transposed(&col, ld), k > 0);
+            }
+            dw
+        })
+        .collect();
+    let mut parts = partials.into_iter();
+    let mut sum = parts.next().unwrap_or_else(|| vec![0.0; o * rows]);
+    for part in parts {
+        sum.iter_mut().zip(&part).for_each(|(s, v)| *s += v);
+    }
+    sum
+}
+
+/// `relu(y + bias)` in place for one image's `channels × positions` output, the ReLU only
+/// when `relu`.
+fn finish(y: &mut [f32], bias: &[f32], relu: bool) {
+    let pos = (y.len() / bias.len().max(1)).max(1);
+    for (row, &b) in y.chunks_mut(pos).zip(bias) {
+        if relu {
+            row.iter_mut().for_each(|v| *v = (*v + b).max(0.0));
+        } else {
+            row.iter_mut().for_each(|v| *v += b);
+        }
+    }
+}
+
+/// A convolution or a transposed one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    /// `weight: O × C × k × k`, input `C` channels, output `O`.
+    Conv,
+    /// `weight: C × O × k × k`, input `C` channels, output `O`: the adjoint of the
+    /// convolution with the same weight.
+    Transposed,
+}
+
+/// For an op of `kind` on input `x` with weight `w`: the batch, the plane over the
+/// convolution's input side, the channels on its output side, and the op's output shape.
+fn shapes(g: Geometry, kind: Kind, x: &Layout, w: &Layout) -> Result<(usize, Plane, usize, Shape)> {
+    let (n, c, h, wd) = x.shape().dims4()?;
+    let (w0, w1, _, _) = w.shape().dims4()?;
+    match kind {
+        Kind::Conv => {
+            if w1 != c {
+                bail!("conv_ops: input has {c} channels, weight expects {w1}");
+            }
+            let (oh, ow) = (g.conv_out(h)?, g.conv_out(wd)?);
+            let plane = Plane {
+                g,
+                c,
+                h,
+                w: wd,
+                oh,
+                ow,
+            };
+            Ok((n, plane, w0, Shape::from((n, w0, oh, ow))))
+        }
+        Kind::Transposed => {
+            if w0 != c {
+                bail!("conv_ops: input has {c} channels, transposed weight expects {w0}");
+            }
+            let (oh, ow) = (g.transposed_out(h)?, g.transposed_out(wd)?);
+            if g.conv_out(oh)? != h || g.conv_out(ow)? != wd {
+                bail!("conv_ops: transposed convolution of {h}×{wd} does not invert");
+            }
+            let plane = Plane {
+                g,
+                c: w1,
+                h: oh,
+                w: ow,
+                oh: h,
+                ow: wd,
+            };
+            Ok((n, plane, c, Shape::from((n, w1, oh, ow))))
+        }
+    }
+}
+
+/// A layer: `(x, weight, bias) → [relu](op(x) + bias)`, with its backward pass.
+struct Layer {
+    g: Geometry,
+    kind: Kind,
+    relu: bool,
+}
+
+impl CustomOp3 for Layer {
+    fn name(&self) -> &'static str {
+        match self.kind {
+            Kind::Conv => "rivernav-conv2d",
+            Kind::Transposed => "rivernav-conv-transpose2d",
+        }
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, p, o, shape) = shapes(self.g, self.kind, l1, l2)?;
+        let (x, w) = (data(s1, l1, "input")?, data(s2, l2, "weight")?);
+        let b = data(s3, l3, "bias")?;
+        let channels = shape.dims()[1];
+        if b.len() != channels {
+            bail!("conv_ops: {} biases for {channels} channels", b.len());
+        }
+        let mut y = match self.kind {
+            Kind::Conv => conv_forward(n, p, o, x, w),
+            Kind::Transposed => conv_adjoint(n, p, o, x, w),
+        };
+        y.par_chunks_mut((shape.elem_count() / n.max(1)).max(1))
+            .for_each(|yi| finish(yi, b, self.relu));
+        Ok((CpuStorage::F32(y), shape))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let grad = grad.contiguous()?;
+        let grad = if self.relu {
+            grad.apply_op2_no_bwd(res, &ReluGrad)?
+        } else {
+            grad
+        };
+        let weight_grad = WeightGrad(self.g, w.dims4()?);
+        let (dx, dw) = match self.kind {
+            Kind::Conv => {
+                let input_grad = Product {
+                    g: self.g,
+                    kind: Kind::Transposed,
+                    out: Some(x.dims4()?),
+                };
+                (
+                    grad.apply_op2_no_bwd(w, &input_grad)?,
+                    x.apply_op2_no_bwd(&grad, &weight_grad)?,
+                )
+            }
+            // The adjoint of the adjoint: the convolution with the same weight.
+            Kind::Transposed => {
+                let input_grad = Product {
+                    g: self.g,
+                    kind: Kind::Conv,
+                    out: None,
+                };
+                (
+                    grad.apply_op2_no_bwd(w, &input_grad)?,
+                    grad.apply_op2_no_bwd(x, &weight_grad)?,
+                )
+            }
+        };
+        let db = grad.apply_op1_no_bwd(&ChannelSum)?;
+        Ok((Some(dx), Some(dw), Some(db)))
+    }
+}
+
+/// `(x, weight) → op(x)` without bias or backward pass: the layers' input gradients. `out`
+/// fixes a transposed product's output shape (a strided convolution's input side is not
+/// determined by its output's).
+struct Product {
+    g: Geometry,
+    kind: Kind,
+    out: Option<(usize, usize, usize, usize)>,
+}
+
+impl CustomOp2 for Product {
+    fn name(&self) -> &'static str {
+        "rivernav-conv-product"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (x, w) = (data(s1, l1, "gradient")?, data(s2, l2, "weight")?);
+        match (self.kind, self.out) {
+            (Kind::Transposed, Some((n, c, h, wd))) => {
+                let (o, _, _, _) = l2.shape().dims4()?;
+                let (oh, ow) = (self.g.conv_out(h)?, self.g.conv_out(wd)?);
+                let p = Plane {
+                    g: self.g,
+                    c,
+                    h,
+                    w: wd,
+                    oh,
+                    ow,
+                };
+                if l1.shape().dims4()? != (n, o, oh, ow) {
+                    bail!(
+                        "conv_ops: gradient of shape {:?} for an input {:?}",
+                        l1.shape(),
+                        (n, c, h, wd)
+                    );
+                }
+                let dx = conv_adjoint(n, p, o, x, w);
+                Ok((CpuStorage::F32(dx), Shape::from((n, c, h, wd))))
+            }
+            (kind, _) => {
+                let (n, p, o, shape) = shapes(self.g, kind, l1, l2)?;
+                let y = match kind {
+                    Kind::Conv => conv_forward(n, p, o, x, w),
+                    Kind::Transposed => conv_adjoint(n, p, o, x, w),
+                };
+                Ok((CpuStorage::F32(y), shape))
+            }
+        }
+    }
+}
+
+/// `N × C × H × W → C`, each channel summed over the batch and the plane: a bias's
+/// gradient (candle's sum over three dimensions walks them by strides, ten times slower).
+struct ChannelSum;
+
+impl CustomOp1 for ChannelSum {
+    fn name(&self) -> &'static str {
+        "rivernav-channel-sum"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (_, c, h, w) = l.shape().dims4()?;
+        let g = data(s, l, "gradient")?;
+        let mut sums = vec![0.0f64; c];
+        for (i, plane) in g.chunks((h * w).max(1)).enumerate() {
+            sums[i % c.max(1)] += plane.iter().map(|&v| f64::from(v)).sum::<f64>();
+        }
+        let sums = sums.into_iter().map(|v| v as f32).collect();
+        Ok((CpuStorage::F32(sums), Shape::from(c)))
+    }
+}
+
+/// `(grad, res) → grad · [res > 0]`: a ReLU's backward pass from its output.
+struct ReluGrad;
+
+impl CustomOp2 for ReluGrad {
+    fn name(&self) -> &'static str {
+        "rivernav-relu-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (g, r) = (data(s1, l1, "gradient")?, data(s2, l2, "output")?);
+        if g.len() != r.len() {
+            bail!(
+                "conv_ops: gradient of {} values for an output of {}",
+                g.len(),
+                r.len()
+            );
+        }
+        let mut out = g.to_vec();
+        out.par_chunks_mut(1 << 14)
+            .zip(r.par_chunks(1 << 14))
+            .for_each(|(o, r)| {
+                o.iter_mut().zip(r).for_each(|(o, &r)| {
+                    if r <= 0.0 {
+                        *o = 0.0;
+                    }
+                })
+            });
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// `(a: N × C × H × W, b: N × O × OH × OW) → O × C × k × k` where `b` lives on the output
+/// side of the convolution over `a`: the convolution's weight gradient (a the input, b the
+/// output gradient) and the transposed convolution's (a the output gradient, b the input).
+/// Holds the weight's shape, which it checks.
+struct WeightGrad(Geometry, (usize, usize, usize, usize));
+
+impl CustomOp2 for WeightGrad {
+    fn name(&self) -> &'static str {
+        "rivernav-conv-weight-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        let (n2, o, oh, ow) = l2.shape().dims4()?;
+        let p = Plane {
+            g: self.0,
+            c,
+            h,
+            w,
+            oh,
+            ow,
+        };
+        let (k, shape) = (self.0.k, self.1);
+        let fits = self.0.conv_out(h)? == oh && self.0.conv_out(w)? == ow;
+        if n2 != n || !fits || shape != (o, c, k, k) {
+            bail!(
+                "conv_ops: weight gradient of {:?} and {:?} for a weight {shape:?}",
+                l1.shape(),
+                l2.shape()
+            );
+        }
+        let dw = weight_grad(n, p, o, data(s1, l1, "input")?, data(s2, l2, "gradient")?);
+        Ok((CpuStorage::F32(dw), Shape::from(shape)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::Var;
+    use candle_nn::{Conv2dConfig, ConvTranspose2dConfig, Module};
+
+    use super::*;
+
+    /// Deterministic values in [-1, 1).
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n as u32)
+            .map(|i| {
+                let h = (i.wrapping_mul(2_654_435_761) ^ seed.wrapping_mul(40_503))
+                    .wrapping_mul(2_246_822_519);
+                (h >> 8) as f32 / (1u32 << 23) as f32 - 1.0
+            })
+            .collect()
+    }
+
+    fn var(shape: (usize, usize, usize, usize), seed: u32) -> Result<Var> {
+        let n = shape.0 * shape.1 * shape.2 * shape.3;
+        Var::from_tensor(&Tensor::from_vec(values(n, seed), shape, &Device::Cpu)?)
+    }
+
+    fn bias(o: usize, seed: u32) -> Result<Var> {
+        Var::from_tensor(&Tensor::from_vec(values(o, seed), o, &Device::Cpu)?)
+    }
+
+    fn max_diff(a: &Tensor, b: &Tensor) -> Result<f32> {
+        (a - b)?.abs()?.flatten_all()?.max(0)?.to_scalar::<f32>()
+    }
+
+    /// Output and the three gradients of ours and candle's agree, for a loss that weighs
+    /// every output differently.
+    fn agree(ours: &Tensor, theirs: &Tensor, vars: [(&Var, &str); 3]) -> Result<()> {
+        assert!(max_diff(ours, theirs)? < 1e-4, "outputs differ");
+        let weights = Tensor::from_vec(values(ours.elem_count(), 7), ours.shape(), &Device::Cpu)?;
+        let g_ours = (ours * &weights)?.sum_all()?.backward()?;
+        let g_theirs = (theirs * &weights)?.sum_all()?.backward()?;
+        for (v, name) in vars {
+            let (a, b) = (
+                g_ours.get(v).expect("ours"),
+                g_theirs.get(v).expect("candle's"),
+            );
+            let scale = b.abs()?.flatten_all()?.max(0)?.to_scalar::<f32>()?.max(1.0);
+            assert!(max_diff(a, b)? < 1e-4 * scale, "{name} gradients differ");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn convolutions_and_their_gradients_equal_candles() -> Result<()> {
+        // (batch, in, out, side, kernel, stride, padding): the VAE's 4×4 stride 2 (one
+        // image per product, and several on a small map), the ResNet-8's 5×5 stem, 3×3
+        // and 1×1 stride-2 shortcut, an odd side, a kernel wider than the image, and a
+        // batch that leaves a part group.
+        for (i, &(n, c, o, side, k, stride, padding)) in [
+            (3, 3, 8, 32, 4, 2, 1),
+            (11, 4, 6, 8, 4, 2, 1),
+            (2, 4, 6, 13, 5, 2, 2),
+            (9, 5, 4, 7, 3, 1, 1),
+            (2, 3, 5, 9, 1, 2, 0),
+            (2, 2, 3, 3, 5, 1, 2),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let x = var((n, c, side, side), 2 * i as u32)?;
+            let w = var((o, c, k, k), 2 * i as u32 + 1)?;
+            let b = bias(o, 99)?;
+            let cfg = Conv2dConfig {
+                stride,
+                padding,
+                ..Default::default()
+            };
+            let conv = Conv2d::new(w.as_tensor().clone(), Some(b.as_tensor().clone()), cfg);
+            let relu = i % 2 == 0;
+            let theirs = conv.forward(x.as_tensor())?;
+            let theirs = if relu { theirs.relu()? } else { theirs };
+            let vars = [(&x, "input"), (&w, "weight"), (&b, "bias")];
+            agree(&conv2d(x.as_tensor(), &conv, relu)?, &theirs, vars)?;
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn transposed_convolutions_and_their_gradients_equal_candles() -> Result<()> {
+        for (i, &(n, c, o, side, k, stride, padding)) in [
+            (3, 8, 3, 16, 4, 2, 1),
+            (2, 4, 6, 5, 3, 1, 1),
+            (10, 6, 2, 4, 4, 2, 1),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let x = var((n, c, side, side), 10 + 2 * i as u32)?;
+            let w = var((c, o, k, k), 11 + 2 * i as u32)?;
+            let b = bias(o, 98)?;
+            let cfg = ConvTranspose2dConfig {
+                stride,
+                padding,
+                output_padding: 0,
+                dilation: 1,
+            };
+            let deconv =
+                ConvTranspose2d::new(w.as_tensor().clone(), Some(b.as_tensor().clone()), cfg);
+            let relu = i % 2 == 0;
+            let theirs = deconv.forward(x.as_tensor())?;
+            let theirs = if relu { theirs.relu()? } else { theirs };
+            let vars = [(&x, "input"), (&w, "weight"), (&b, "bias")];
+            agree(
+                &conv_transpose2d(x.as_tensor(), &deconv, relu)?,
+                &theirs,
+                vars,
+            )?;
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn weight_gradients_do_not_depend_on_the_threads() -> Result<()> {
+        let x = var((20, 3, 12, 12), 1)?;
+        let w = var((4, 3, 4, 4), 2)?;
+        let cfg = Conv2dConfig {
+            stride: 2,
+            padding: 1,
+            ..Default::default()
+        };
+        let conv = Conv2d::new(w.as_tensor().clone(), None, cfg);
+        let grad = |threads| -> Result<Vec<f32>> {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            pool.install(|| {
+                let g = conv2d(x.as_tensor(), &conv, false)?
+                    .sqr()?
+                    .sum_all()?
+                    .backward()?;
+                g.get(&w).expect("gradient").flatten_all()?.to_vec1::<f32>()
+            })
+        };
+        assert_eq!(grad(1)?, grad(3)?);
+        Ok(())
+    }
+}
