@@ -140,15 +140,75 @@ impl Plane {
         (lo, hi, (lo * s + kj).saturating_sub(self.g.pad))
     }
 
-    /// `col` (`c·k·k × oh·ow`, rows `ld` apart) from one image `x` (`c × h × w`).
-    fn im2col(&self, x: &[f32], col: &mut [f32], ld: usize) {
-        let (k, n, s, ow) = (self.g.k, self.positions(), self.g.stride, self.ow);
-        let spans: Vec<_> = (0..k).map(|kj| self.span(kj, ow, self.w)).collect();
+    /// The side of one stride phase of the image: `ceil(h / s) × ceil(w / s)`.
+    fn phase_side(&self) -> (usize, usize) {
+        let s = self.g.stride;
+        (self.h.div_ceil(s), self.w.div_ceil(s))
+    }
+
+    /// For kernel offsets `ki`, `kj`: the outputs along each side whose input lies inside
+    /// the image (`span`), and where the first one's input lies in the phase planes:
+    /// `(rows, columns, offset of the first input)`, an output row `oy` then reading
+    /// `hi − lo` contiguous values from `offset + (oy − ylo)·phase width`.
+    fn tap(&self, ki: usize, kj: usize) -> ((usize, usize), (usize, usize), usize) {
+        let s = self.g.stride;
+        let (hp, wp) = self.phase_side();
+        let (ylo, yhi, iy) = self.span(ki, self.oh, self.h);
+        let (lo, hi, ix) = self.span(kj, self.ow, self.w);
+        let phase = (iy % s) * s + ix % s;
+        ((ylo, yhi), (lo, hi), (phase * hp + iy / s) * wp + ix / s)
+    }
+
+    /// One channel `plane` (`h × w`) split into its `stride²` phases (`phases`: phase
+    /// `ry·s + rx` holds the pixels at rows `ry + s·i`, columns `rx + s·j`), so that every
+    /// kernel offset reads contiguous runs.
+    fn split(&self, plane: &[f32], phases: &mut Vec<f32>) {
+        let s = self.g.stride;
+        let (hp, wp) = self.phase_side();
+        phases.resize(s * s * hp * wp, 0.0);
+        for (iy, line) in plane.chunks(self.w).enumerate() {
+            let at = |rx: usize| (((iy % s) * s + rx) * hp + iy / s) * wp;
+            if s == 2 {
+                let (even, odd) = phases[at(0)..at(1) + wp].split_at_mut(hp * wp);
+                for ((e, o), pair) in even.iter_mut().zip(odd.iter_mut()).zip(line.chunks(2)) {
+                    *e = pair[0];
+                    *o = pair.get(1).copied().unwrap_or(0.0);
+                }
+                continue;
+            }
+            for rx in 0..s {
+                let dst = &mut phases[at(rx)..][..wp];
+                for (d, v) in dst.iter_mut().zip(line.iter().skip(rx).step_by(s)) {
+                    *d = *v;
+                }
+            }
+        }
+    }
+
+    /// The inverse of `split`: `phases` written back into `plane`.
+    fn merge(&self, phases: &[f32], plane: &mut [f32]) {
+        let s = self.g.stride;
+        let (hp, wp) = self.phase_side();
+        for (iy, line) in plane.chunks_mut(self.w).enumerate() {
+            for rx in 0..s {
+                let src = &phases[(((iy % s) * s + rx) * hp + iy / s) * wp..][..wp];
+                for (d, v) in line.iter_mut().skip(rx).step_by(s).zip(src) {
+                    *d = *v;
+                }
+            }
+        }
+    }
+
+    /// `col` (`c·k·k × oh·ow`, rows `ld` apart) from one image `x` (`c × h × w`);
+    /// `phases` is scratch.
+    fn im2col(&self, x: &[f32], col: &mut [f32], ld: usize, phases: &mut Vec<f32>) {
+        let (k, n, ow) = (self.g.k, self.positions(), self.ow);
+        let wp = self.phase_side().1;
         for c in 0..self.c {
-            let plane = &x[c * self.h * self.w..][..self.h * self.w];
-            for (ki, (ylo, yhi, iy0)) in (0..k).map(|ki| self.span(ki, self.oh, self.h)).enumerate()
-            {
-                for (kj, &(lo, hi, ix)) in spans.iter().enumerate() {
+            self.split(&x[c * self.h * self.w..][..self.h * self.w], phases);
+            for ki in 0..k {
+                for kj in 0..k {
+                    let ((ylo, yhi), (lo, hi), start) = self.tap(ki, kj);
                     let row = &mut col[((c * k + ki) * k + kj) * ld..][..n];
                     row[..ylo * ow].fill(0.0);
                     row[yhi * ow..].fill(0.0);
@@ -156,18 +216,9 @@ impl Plane {
                         let out = &mut row[oy * ow..][..ow];
                         out[..lo].fill(0.0);
                         out[hi..].fill(0.0);
-                        if lo == hi {
-                            continue;
-                        }
-                        let line = &plane[(iy0 + (oy - ylo) * s) * self.w + ix..];
-                        let out = &mut out[lo..hi];
-                        if s == 1 {
-                            out.copy_from_slice(&line[..out.len()]);
-                        } else {
-                            let line = &line[..(out.len() - 1) * s + 1];
-                            for (j, v) in out.iter_mut().enumerate() {
-                                *v = line[j * s];
-                            }
+                        if lo < hi {
+                            let src = &phases[start + (oy - ylo) * wp..][..hi - lo];
+                            out[lo..hi].copy_from_slice(src);
                         }
                     }
                 }
@@ -176,30 +227,30 @@ impl Plane {
     }
 
     /// Adds `col` (`c·k·k × oh·ow`, rows `ld` apart) back into one image `x` (`c × h × w`),
-    /// which it zeroes first.
-    fn col2im(&self, col: &[f32], ld: usize, x: &mut [f32]) {
-        x.fill(0.0);
-        let (k, n, s, ow) = (self.g.k, self.positions(), self.g.stride, self.ow);
-        let spans: Vec<_> = (0..k).map(|kj| self.span(kj, ow, self.w)).collect();
+    /// which it overwrites; `phases` is scratch.
+    fn col2im(&self, col: &[f32], ld: usize, x: &mut [f32], phases: &mut Vec<f32>) {
+        let (k, n, ow) = (self.g.k, self.positions(), self.ow);
+        let (hp, wp) = self.phase_side();
+        let s = self.g.stride;
         for c in 0..self.c {
-            let plane = &mut x[c * self.h * self.w..][..self.h * self.w];
-            for (ki, (ylo, yhi, iy0)) in (0..k).map(|ki| self.span(ki, self.oh, self.h)).enumerate()
-            {
-                for (kj, &(lo, hi, ix)) in spans.iter().enumerate() {
+            phases.clear();
+            phases.resize(s * s * hp * wp, 0.0);
+            for ki in 0..k {
+                for kj in 0..k {
+                    let ((ylo, yhi), (lo, hi), start) = self.tap(ki, kj);
                     if lo == hi {
                         continue;
                     }
                     let row = &col[((c * k + ki) * k + kj) * ld..][..n];
                     for oy in ylo..yhi {
-                        let vals = &row[oy * ow..][lo..hi];
-                        let line = &mut plane[(iy0 + (oy - ylo) * s) * self.w + ix..];
-                        let line = &mut line[..(vals.len() - 1) * s + 1];
-                        for (j, v) in vals.iter().enumerate() {
-                            line[j * s] += v;
+                        let dst = &mut phases[start + (oy - ylo) * wp..][..hi - lo];
+                        for (d, v) in dst.iter_mut().zip(&row[oy * ow + lo..oy * ow + hi]) {
+                            *d += v;
                         }
                     }
                 }
             }
+            self.merge(phases, &mut x[c * self.h * self.w..][..self.h * self.w]);
         }
     }
 }
@@ -309,13 +360,18 @@ fn conv_forward(n: usize, p: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> 
     y.par_chunks_mut((g * o * pos).max(1))
         .enumerate()
         .for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(col, out), (b, yb)| {
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(col, out, phases), (b, yb)| {
                 let m = yb.len() / (o * pos).max(1);
                 let ld = m * pos;
                 col.resize(rows * ld, 0.0);
                 for j in 0..m {
-                    p.im2col(&x[(b * g + j) * len..][..len], &mut col[j * pos..], ld);
+                    p.im2col(
+                        &x[(b * g + j) * len..][..len],
+                        &mut col[j * pos..],
+                        ld,
+                        phases,
+                    );
                 }
                 if m == 1 {
                     matmul(
@@ -359,8 +415,8 @@ fn conv_adjoint(n: usize, p: Plane, o: usize, y: &[f32], w: &[f32]) -> Vec<f32> 
     x.par_chunks_mut((g * len).max(1))
         .enumerate()
         .for_each_init(
-            || (Vec::new(), Vec::new()),
-            |(col, gathered), (b, xb)| {
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(col, gathered, phases), (b, xb)| {
                 let m = xb.len() / len.max(1);
                 let ld = m * pos;
                 let yb = &y[b * g * o * pos..][..m * o * pos];
@@ -373,7 +429,7 @@ fn conv_adjoint(n: usize, p: Plane, o: usize, y: &[f32], w: &[f32]) -> Vec<f32> 
                 col.resize(rows * ld, 0.0);
                 matmul(rows, ld, o, col, View::transposed(w, rows), rhs, false);
                 for j in 0..m {
-                    p.col2im(&col[j * pos..], ld, &mut xb[j * len..][..len]);
+                    p.col2im(&col[j * pos..], ld, &mut xb[j * len..][..len], phases);
                 }
             },
         );
@@ -390,14 +446,19 @@ fn weight_grad(n: usize, p: Plane, o: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
         .into_par_iter()
         .map(|b| {
             let (start, end) = (b * GRAD_GROUP, ((b + 1) * GRAD_GROUP).min(n));
-            let (mut col, mut gathered) = (Vec::new(), Vec::new());
+            let (mut col, mut gathered, mut phases) = (Vec::new(), Vec::new(), Vec::new());
             let mut dw = vec![0.0; o * rows];
             for (k, first) in (start..end).step_by(g).enumerate() {
                 let m = g.min(end - first);
                 let ld = m * pos;
                 col.resize(rows * ld, 0.0);
                 for j in 0..m {
-                    p.im2col(&x[(first + j) * len..][..len], &mut col[j * pos..], ld);
+                    p.im2col(
+                        &x[(first + j) * len..][..len],
+                        &mut col[j * pos..],
+                        ld,
+                        &mut phases,
+                    );
                 }
                 let yb = &y[first * o * pos..][..m * o * pos];
                 let lhs = if m == 1 {
@@ -546,10 +607,13 @@ impl CustomOp3 for Layer {
                     kind: Kind::Transposed,
                     out: Some(x.dims4()?),
                 };
-                (
-                    grad.apply_op2_no_bwd(w, &input_grad)?,
-                    x.apply_op2_no_bwd(&grad, &weight_grad)?,
-                )
+                // The network's input needs no gradient: skip the first layer's.
+                let dx = if x.track_op() {
+                    Some(grad.apply_op2_no_bwd(w, &input_grad)?)
+                } else {
+                    None
+                };
+                (dx, x.apply_op2_no_bwd(&grad, &weight_grad)?)
             }
             // The adjoint of the adjoint: the convolution with the same weight.
             Kind::Transposed => {
@@ -559,13 +623,13 @@ impl CustomOp3 for Layer {
                     out: None,
                 };
                 (
-                    grad.apply_op2_no_bwd(w, &input_grad)?,
+                    Some(grad.apply_op2_no_bwd(w, &input_grad)?),
                     grad.apply_op2_no_bwd(x, &weight_grad)?,
                 )
             }
         };
         let db = grad.apply_op1_no_bwd(&ChannelSum)?;
-        Ok((Some(dx), Some(dw), Some(db)))
+        Ok((dx, Some(dw), Some(db)))
     }
 }
 
