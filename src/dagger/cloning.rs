@@ -37,7 +37,7 @@ pub struct CloneOptions {
     pub steps: usize,
     /// Random views per map (the β-VAE).
     pub views: usize,
-    /// Training epochs (default: β-VAE 3, the networks as a DAgger run's first training).
+    /// Training epochs (default: β-VAE 3, ResNet-8 4, the VAE's head 30: the shipped weights').
     pub epochs: Option<usize>,
     /// Seed of the data, the initialisation and the training.
     pub seed: u64,
@@ -163,11 +163,12 @@ pub fn clone_expert(
             on_step,
         )?);
     }
-    let mut budget = TrainingBudget::default();
-    if let Some(epochs) = options.epochs {
-        budget.e2e_first_epochs = epochs;
-        budget.head_first_epochs = epochs;
-    }
+    // The shipped weights' epochs (README, "Shipped weights") unless told otherwise.
+    let shipped = if kind == ControllerKind::E2e { 4 } else { 30 };
+    let budget = TrainingBudget {
+        first_epochs: options.epochs.unwrap_or(shipped),
+        ..TrainingBudget::default()
+    };
     let description = format!(
         "expert demonstrations at 10 Hz: {} flights per map from seeded random starts, at \
          most {} steps each, with seeded yaw-rate bursts (up to ±{} deg/s, 0.3-1 s) added \

@@ -20,17 +20,15 @@ use crate::nets::{
 use crate::observation::Frame;
 use crate::policy::{ControllerError, ControllerKind, Loaded, Training, VAE_ENCODER_FILE};
 
-/// How much training each iteration does.
+/// How much training each iteration does: the same for the ResNet-8 and the VAE's head,
+/// so that the study's groups differ by their controller and not by how long it trained
+/// (ridge is fitted in closed form).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainingBudget {
-    /// Epochs of the first training, on the pilot's demonstrations (ResNet-8; default 4).
-    pub e2e_first_epochs: usize,
-    /// Epochs of each fine-tuning on the aggregate (ResNet-8; default 1).
-    pub e2e_finetune_epochs: usize,
-    /// Epochs of the head's first training (default 30).
-    pub head_first_epochs: usize,
-    /// Epochs of each fine-tuning of the head (default 15).
-    pub head_finetune_epochs: usize,
+    /// Epochs of the first training, on the pilot's demonstrations (default 10).
+    pub first_epochs: usize,
+    /// Epochs of each fine-tuning on the aggregate (default 5).
+    pub finetune_epochs: usize,
     /// Minibatch size (default 64).
     pub batch_size: usize,
 }
@@ -38,11 +36,20 @@ pub struct TrainingBudget {
 impl Default for TrainingBudget {
     fn default() -> Self {
         Self {
-            e2e_first_epochs: 4,
-            e2e_finetune_epochs: 1,
-            head_first_epochs: 30,
-            head_finetune_epochs: 15,
+            first_epochs: 10,
+            finetune_epochs: 5,
             batch_size: 64,
+        }
+    }
+}
+
+impl TrainingBudget {
+    /// Epochs of a training that starts from `previous` weights (a fine-tuning) or not.
+    fn epochs(&self, fine_tuning: bool) -> usize {
+        if fine_tuning {
+            self.finetune_epochs
+        } else {
+            self.first_epochs
         }
     }
 }
@@ -252,12 +259,10 @@ impl Learner {
             }
             Training::EndToEnd => {
                 let images: Vec<Frame> = samples.iter().map(|s| s.image.clone()).collect();
-                let (mut model, epochs) = match previous {
-                    Some(p) => (Model::<ResNet8>::load(p)?, budget.e2e_finetune_epochs),
-                    None => (
-                        Model::<ResNet8>::new(&ResNet8Config::dronet(), seed)?,
-                        budget.e2e_first_epochs,
-                    ),
+                let epochs = budget.epochs(previous.is_some());
+                let mut model = match previous {
+                    Some(p) => Model::<ResNet8>::load(p)?,
+                    None => Model::<ResNet8>::new(&ResNet8Config::dronet(), seed)?,
                 };
                 model.meta.training = training;
                 let losses = train_e2e(&mut model, &images, &labels, &cfg(epochs), progress)?;
@@ -272,12 +277,10 @@ impl Learner {
                     self.latents.push(encode_latents(encoder, &images)?);
                 }
                 let latents = Tensor::cat(&self.latents, 0)?;
-                let (mut head, epochs) = match previous {
-                    Some(p) => (Model::<MlpHead>::load(p)?, budget.head_finetune_epochs),
-                    None => (
-                        Model::<MlpHead>::new(&MlpHeadConfig::paper(), seed)?,
-                        budget.head_first_epochs,
-                    ),
+                let epochs = budget.epochs(previous.is_some());
+                let mut head = match previous {
+                    Some(p) => Model::<MlpHead>::load(p)?,
+                    None => Model::<MlpHead>::new(&MlpHeadConfig::paper(), seed)?,
                 };
                 head.meta.training = training;
                 let losses = train_head_on_latents(

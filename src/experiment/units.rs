@@ -44,6 +44,9 @@ pub struct IterationResult {
     /// How unsteady the pilot's labels were, deg/s per step (`dagger::label_roughness`).
     #[serde(default)]
     pub label_roughness_dps: Option<f32>,
+    /// Seconds the retraining after it took (none when it was not timed).
+    #[serde(default)]
+    pub training_s: Option<f64>,
 }
 
 /// What a pilot unit measured.
@@ -269,6 +272,7 @@ fn pilot_unit(
                 combined: r.combined.clone(),
                 total_samples: r.total_samples,
                 label_roughness_dps: r.label_roughness_dps,
+                training_s: r.training.as_ref().map(|t| t.seconds),
             })
         })
         .collect::<Result<Vec<_>, DaggerError>>()?;

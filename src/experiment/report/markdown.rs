@@ -155,11 +155,9 @@ pub(super) fn markdown(n: &Numbers) -> String {
     let b = n.budgets.values().next();
     let _ = writeln!(
         s,
-        "![Fig. 11](report/fig11_intervention_rate.png)\n\nTraining budget of each retraining, the same for every pilot of a group: ridge is fitted in closed form (leave-one-out choice of λ); the ResNet-8 trains {} epochs on the demonstrations and {} on each aggregate; the VAE's head (on the frozen encoder) {} and {}; minibatches of {}. The epochs differ because one epoch of the head costs a small fraction of one of the ResNet-8; they are not equalised here.\n",
-        b.map_or(0, |b| b.e2e_first_epochs),
-        b.map_or(0, |b| b.e2e_finetune_epochs),
-        b.map_or(0, |b| b.head_first_epochs),
-        b.map_or(0, |b| b.head_finetune_epochs),
+        "![Fig. 11](report/fig11_intervention_rate.png)\n\nTraining budget of each retraining, the same for every pilot and for both trained networks: the ResNet-8 and the VAE's head (on the frozen encoder) each train {} epochs on the pilot's demonstrations and {} on each aggregate, in minibatches of {}, so every image of the aggregate is seen as often by either; ridge is fitted in closed form (leave-one-out choice of λ). An epoch of the head costs a small fraction of one of the ResNet-8 (the time each took is in `report/units/`).\n",
+        b.map_or(0, |b| b.first_epochs),
+        b.map_or(0, |b| b.finetune_epochs),
         b.map_or(0, |b| b.batch_size),
     );
 
