@@ -63,7 +63,8 @@ fn a_dagger_run_exports_as_a_lerobot_data_set_that_lerobot_rules_and_rerun_accep
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let run_s = run.display().to_string();
-    // A beginner on the hard maps: the agent needs takeovers in iteration 1.
+    // A beginner on the hard maps, and fresh starts: in iteration 1 the agent flies
+    // stretches its demonstrations never showed it, and needs takeovers.
     let (ok, text) = cli(&[
         "dagger",
         "--controller",
@@ -74,6 +75,8 @@ fn a_dagger_run_exports_as_a_lerobot_data_set_that_lerobot_rules_and_rerun_accep
         "1",
         "--maps",
         "map5,map6",
+        "--fresh-starts",
+        "1",
         "--steps",
         "150",
         "--width",
