@@ -4,7 +4,6 @@
 //! of candle's elementwise ops it took ten passes forward and more back over every pixel
 //! of the batch (candle's own loss is unstable and averages).
 
-use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor, bail};
 use rayon::prelude::*;
 
@@ -20,15 +19,10 @@ struct PerImageBce;
 
 /// The f32 data of a contiguous argument, and its images' count and size.
 fn images<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<(&'a [f32], usize, usize)> {
-    let CpuStorage::F32(v) = s else {
-        bail!("bce: {what} must be f32, got {:?}", s.dtype());
-    };
-    let Some((a, b)) = l.contiguous_offsets() else {
-        bail!("bce: {what} must be contiguous");
-    };
+    let v = super::conv_ops::data(s, l, what)?;
     let n = *l.shape().dims().first().unwrap_or(&0);
     let per = l.shape().elem_count() / n.max(1);
-    Ok((&v[a..b], n, per.max(1)))
+    Ok((v, n, per.max(1)))
 }
 
 fn loss(l: f32, x: f32) -> f32 {

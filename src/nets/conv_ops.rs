@@ -325,13 +325,13 @@ fn matmul(m: usize, n: usize, k: usize, dst: &mut [f32], lhs: View, rhs: View, a
 }
 
 /// The contiguous f32 data of a custom op's argument.
-fn data<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
+pub(super) fn data<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
     let CpuStorage::F32(v) = s else {
-        bail!("conv_ops: {what} must be f32, got {:?}", s.dtype());
+        bail!("the op's {what} must be f32, got {:?}", s.dtype());
     };
     match l.contiguous_offsets() {
         Some((a, b)) => Ok(&v[a..b]),
-        None => bail!("conv_ops: {what} must be contiguous"),
+        None => bail!("the op's {what} must be contiguous"),
     }
 }
 
@@ -503,6 +503,17 @@ enum Kind {
     Transposed,
 }
 
+impl Kind {
+    /// The op without bias over `n` images, on `plane` with `o` channels on the
+    /// convolution's output side.
+    fn product(self, n: usize, plane: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> {
+        match self {
+            Kind::Conv => conv_forward(n, plane, o, x, w),
+            Kind::Transposed => conv_adjoint(n, plane, o, x, w),
+        }
+    }
+}
+
 /// For an op of `kind` on input `x` with weight `w`: the batch, the plane over the
 /// convolution's input side, the channels on its output side, and the op's output shape.
 fn shapes(g: Geometry, kind: Kind, x: &Layout, w: &Layout) -> Result<(usize, Plane, usize, Shape)> {
@@ -576,10 +587,7 @@ impl CustomOp3 for Layer {
         if b.len() != channels {
             bail!("conv_ops: {} biases for {channels} channels", b.len());
         }
-        let mut y = match self.kind {
-            Kind::Conv => conv_forward(n, p, o, x, w),
-            Kind::Transposed => conv_adjoint(n, p, o, x, w),
-        };
+        let mut y = self.kind.product(n, p, o, x, w);
         y.par_chunks_mut((shape.elem_count() / n.max(1)).max(1))
             .for_each(|yi| finish(yi, b, self.relu));
         Ok((CpuStorage::F32(y), shape))
@@ -679,11 +687,7 @@ impl CustomOp2 for Product {
             }
             (kind, _) => {
                 let (n, p, o, shape) = shapes(self.g, kind, l1, l2)?;
-                let y = match kind {
-                    Kind::Conv => conv_forward(n, p, o, x, w),
-                    Kind::Transposed => conv_adjoint(n, p, o, x, w),
-                };
-                Ok((CpuStorage::F32(y), shape))
+                Ok((CpuStorage::F32(kind.product(n, p, o, x, w)), shape))
             }
         }
     }
