@@ -16,7 +16,7 @@ use candle_core::backend::BackendStorage;
 use candle_core::{
     CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Device, Layout, Result, Shape, Tensor, bail,
 };
-use candle_nn::{Conv2d, ConvTranspose2d};
+use candle_nn::{Conv2d, ConvTranspose2d, Module};
 use gemm::Parallelism;
 use rayon::prelude::*;
 
@@ -27,44 +27,34 @@ const GRAD_GROUP: usize = 8;
 /// then a ReLU when `relu`.
 pub fn conv2d(x: &Tensor, conv: &Conv2d, relu: bool) -> Result<Tensor> {
     let cfg = conv.config();
-    let w = conv.weight();
     if cfg.dilation != 1 || cfg.groups != 1 {
-        let y = x.apply(conv)?;
-        return if relu { y.relu() } else { Ok(y) };
+        return candle_layer(x, conv, relu);
     }
-    let op = Layer {
-        g: Geometry::new(cfg.stride, cfg.padding, w)?,
-        kind: Kind::Conv,
-        relu,
-    };
-    x.contiguous()?
-        .apply_op3(w, &bias_of(conv.bias(), w.dim(0)?)?, op)
+    let layer = Layer::new(Kind::Conv, cfg.stride, cfg.padding, conv.weight(), relu)?;
+    layer.apply(x, conv.weight(), conv.bias())
 }
 
 /// `deconv` (stride, padding and bias from its config) applied to `x` (`N × C × H × W`),
 /// then a ReLU when `relu`.
 pub fn conv_transpose2d(x: &Tensor, deconv: &ConvTranspose2d, relu: bool) -> Result<Tensor> {
     let cfg = deconv.config();
-    let w = deconv.weight();
     if cfg.dilation != 1 || cfg.output_padding != 0 {
-        let y = x.apply(deconv)?;
-        return if relu { y.relu() } else { Ok(y) };
+        return candle_layer(x, deconv, relu);
     }
-    let op = Layer {
-        g: Geometry::new(cfg.stride, cfg.padding, w)?,
-        kind: Kind::Transposed,
+    let layer = Layer::new(
+        Kind::Transposed,
+        cfg.stride,
+        cfg.padding,
+        deconv.weight(),
         relu,
-    };
-    x.contiguous()?
-        .apply_op3(w, &bias_of(deconv.bias(), w.dim(1)?)?, op)
+    )?;
+    layer.apply(x, deconv.weight(), deconv.bias())
 }
 
-/// The layer's bias, or zeros for a layer without one.
-fn bias_of(bias: Option<&Tensor>, channels: usize) -> Result<Tensor> {
-    match bias {
-        Some(b) => b.contiguous(),
-        None => Tensor::zeros(channels, DType::F32, &Device::Cpu),
-    }
+/// candle's own layer, for what these ops do not cover (dilation, groups, output padding).
+fn candle_layer(x: &Tensor, layer: &impl Module, relu: bool) -> Result<Tensor> {
+    let y = x.apply(layer)?;
+    if relu { y.relu() } else { Ok(y) }
 }
 
 /// Stride, padding and kernel side of one layer.
@@ -561,6 +551,26 @@ struct Layer {
     g: Geometry,
     kind: Kind,
     relu: bool,
+}
+
+impl Layer {
+    fn new(kind: Kind, stride: usize, pad: usize, weight: &Tensor, relu: bool) -> Result<Self> {
+        let g = Geometry::new(stride, pad, weight)?;
+        Ok(Self { g, kind, relu })
+    }
+
+    /// The layer on `x`, with `bias` or none (zeros).
+    fn apply(self, x: &Tensor, weight: &Tensor, bias: Option<&Tensor>) -> Result<Tensor> {
+        let channels = match self.kind {
+            Kind::Conv => weight.dim(0)?,
+            Kind::Transposed => weight.dim(1)?,
+        };
+        let bias = match bias {
+            Some(b) => b.contiguous()?,
+            None => Tensor::zeros(channels, DType::F32, &Device::Cpu)?,
+        };
+        x.contiguous()?.apply_op3(weight, &bias, self)
+    }
 }
 
 impl CustomOp3 for Layer {
