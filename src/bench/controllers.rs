@@ -158,7 +158,7 @@ pub fn bench_peer_training(python: &str, images: usize) -> Result<PeerTraining, 
         python: python.to_string(),
         source,
     };
-    let scratch = std::env::temp_dir().join(format!("rivernav-bench-peer-{}", std::process::id()));
+    let scratch = tempfile_dir();
     let script = scratch.join("vae_training_peer.py");
     std::fs::create_dir_all(&scratch)
         .and_then(|()| std::fs::write(&script, PEER_SCRIPT))
@@ -243,7 +243,7 @@ fn bench_features_ms(frames: usize, threads: usize) -> BenchStats {
 
 /// A scratch folder of this process's own.
 fn tempfile_dir() -> std::path::PathBuf {
-    std::env::temp_dir().join(format!("rivernav-bench-onnx-{}", std::process::id()))
+    std::env::temp_dir().join(format!("rivernav-bench-{}", std::process::id()))
 }
 
 /// One controller on one thread setting.
