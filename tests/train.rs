@@ -21,8 +21,9 @@ fn train(args: &[&str]) {
     );
 }
 
-fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rivernav-train-{}", std::process::id()));
+/// A scratch folder of its own for each test (they run in parallel).
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rivernav-train-{}-{test}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch directory");
     dir
 }
@@ -33,7 +34,7 @@ fn s(p: &Path) -> &str {
 
 #[test]
 fn tiny_runs_of_each_kind_write_files_that_load() {
-    let dir = scratch();
+    let dir = scratch("tiny");
     let tiny = ["--maps", "map1", "--episodes", "1", "--steps", "8"];
     let tiny = |extra: &[&'static str]| -> Vec<&'static str> {
         tiny.iter().chain(extra).copied().collect()
@@ -74,6 +75,63 @@ fn tiny_runs_of_each_kind_write_files_that_load() {
     assert!(ridge_file.model.lambda > 0.0);
 
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn assets_are_made_by_one_command_with_the_vae_curves() {
+    let dir = scratch("assets");
+    let curves = dir.join("curves");
+    let mut args = vec![
+        "assets",
+        "--maps",
+        "map1",
+        "--views",
+        "12",
+        "--episodes",
+        "1",
+    ];
+    args.extend(["--steps", "8", "--epochs", "2", "--plateau-window", "1"]);
+    args.extend(["--out", s(&dir), "--curves", s(&curves)]);
+    train(&args);
+    let vae = Model::<BetaVae>::load(dir.join("vae.safetensors")).expect("the β-VAE loads");
+    let head = Model::<MlpHead>::load(dir.join("vae_head.safetensors")).expect("the head loads");
+    assert_eq!(
+        head.meta.training.encoder_sha256, vae.sha256,
+        "the head is trained on the new encoder"
+    );
+    Model::<ResNet8>::load(dir.join("e2e.safetensors")).expect("the ResNet-8 loads");
+    RidgeFile::load(dir.join("ridge.safetensors")).expect("the ridge model loads");
+    // Both held-out curves are recorded per epoch, in the weights and in the CSV.
+    assert!(!vae.meta.losses.is_empty() && vae.meta.losses.len() <= 2);
+    assert!(
+        vae.meta
+            .losses
+            .iter()
+            .all(|l| l.holdout_recon.is_some() && l.holdout_kl.is_some())
+    );
+    let csv = std::fs::read_to_string(curves.join("vae_curves.csv")).expect("the curves' CSV");
+    assert!(csv.starts_with("epoch,train,recon,kl,holdout,holdout_recon,holdout_kl"));
+    assert_eq!(csv.lines().count(), 1 + vae.meta.losses.len());
+    let png = image::open(curves.join("vae_curves.png")).expect("the curves' PNG");
+    assert!(png.width() > 500);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_plateau_tolerance_is_refused() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args([
+            "train",
+            "vae",
+            "--plateau-tolerance=-1",
+            "--out",
+            "/nonexistent/x",
+        ])
+        .output()
+        .expect("run rivernav");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--plateau-tolerance -1"), "{err}");
 }
 
 #[test]

@@ -10,21 +10,12 @@ use super::views::collect_views;
 use crate::camera::{Camera, CameraError, CameraParams};
 use crate::flight::FlightParams;
 use crate::nets::{
-    BetaVae, EpochLoss, Model, Progress, TrainConfig, TrainError, TrainingData, VaeConfig,
+    BetaVae, EpochLoss, Model, Plateau, Progress, TrainConfig, TrainError, TrainingData, VaeConfig,
     WeightsError, train_vae,
 };
 use crate::policy::ControllerKind;
 use crate::runner::RunError;
 use crate::world::{SpecError, World, resolve};
-
-/// What `rivernav train` trains.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TrainTarget {
-    /// The β-VAE (encoder and decoder) that the `vae` controller's head sits on.
-    Vae,
-    /// A controller's weights (for `vae`, its MLP head) on expert demonstrations.
-    Controller(ControllerKind),
-}
 
 /// The data and the training of one `rivernav train` run.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,8 +28,11 @@ pub struct CloneOptions {
     pub steps: usize,
     /// Random views per map (the β-VAE).
     pub views: usize,
-    /// Training epochs (default: β-VAE 3, ResNet-8 4, the VAE's head 30: the shipped weights').
+    /// Training epochs; for the β-VAE at most this many when `plateau` is set (default:
+    /// ResNet-8 4, the VAE's head 30, the β-VAE 40).
     pub epochs: Option<usize>,
+    /// The β-VAE stops early once its held-out curves level off.
+    pub plateau: Option<Plateau>,
     /// Seed of the data, the initialisation and the training.
     pub seed: u64,
     /// The weights file to write.
@@ -87,8 +81,8 @@ fn worlds(maps: &[String]) -> Result<Vec<(String, World)>, CloneError> {
 }
 
 /// Trains the β-VAE on `options.views` frames from seeded random poses per map (±40° off
-/// the river's heading) and writes it to `options.out`; `on_views(n)` after each map's
-/// `n` views. Returns the weights' SHA-256 and the losses per epoch.
+/// the river's heading) and writes it to `options.out`; `on_views(n)` after each `n`
+/// views rendered. Returns the weights' SHA-256 and the losses per epoch.
 pub fn train_vae_on_views(
     options: &CloneOptions,
     on_views: &mut dyn FnMut(usize),
@@ -108,8 +102,8 @@ pub fn train_vae_on_views(
             options.views,
             40.0,
             seed,
+            on_views,
         )?);
-        on_views(options.views);
     }
     let mut model = Model::<BetaVae>::new(&VaeConfig::paper(), options.seed)?;
     model.meta.training = TrainingData {
@@ -122,8 +116,9 @@ pub fn train_vae_on_views(
         ..TrainingData::default()
     };
     let cfg = TrainConfig {
-        epochs: options.epochs.unwrap_or(3),
+        epochs: options.epochs.unwrap_or(40),
         seed: options.seed,
+        plateau: options.plateau,
         ..TrainConfig::default()
     };
     let losses = train_vae(&mut model, &images, &cfg, progress)?;

@@ -10,9 +10,15 @@ use crate::observation::Frame;
 use crate::seed::name_hash;
 use crate::world::World;
 
+/// Poses rendered per batch: the full-size frames of one batch are kept at a time, so that
+/// tens of thousands of views fit in memory as their 64×64 network inputs.
+const RENDER_BATCH: usize = 256;
+
 /// `count` network inputs (64×64) from seeded random poses over `world` (named `map`):
 /// anywhere along the river, anywhere across the corridor, the heading off the river's by
-/// up to `±max_offset_deg`; poses touching an obstacle are skipped.
+/// up to `±max_offset_deg`; poses touching an obstacle are skipped. `on_views` after each
+/// rendered batch, with its size.
+#[allow(clippy::too_many_arguments)]
 pub fn collect_views(
     camera: &mut Camera,
     world: &World,
@@ -21,6 +27,7 @@ pub fn collect_views(
     count: usize,
     max_offset_deg: f32,
     seed: u64,
+    on_views: &mut dyn FnMut(usize),
 ) -> Result<Vec<Frame>, CameraError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ name_hash(map));
     let river = &world.river;
@@ -48,6 +55,10 @@ pub fn collect_views(
             poses.push(state);
         }
     }
-    let frames = camera.render_batch(world, &poses)?;
-    Ok(frames.iter().map(network_input).collect())
+    let mut inputs = Vec::with_capacity(poses.len());
+    for batch in poses.chunks(RENDER_BATCH) {
+        inputs.extend(camera.render_batch(world, batch)?.iter().map(network_input));
+        on_views(batch.len());
+    }
+    Ok(inputs)
 }

@@ -15,8 +15,8 @@ mod units;
 pub use claims::{ALPHA, Claim, Grade, Outcome, Part, RULE};
 pub use pictures::{Picture, overlay};
 pub use plot::{
-    Bars, Histogram, Panel, PlotError, Track, controller_colour, grouped_bars, histograms,
-    picture_grid, trajectories,
+    Bars, Histogram, Line, LinePanel, Panel, PlotError, Track, controller_colour, grouped_bars,
+    histograms, line_panels, picture_grid, trajectories,
 };
 pub use report::{ReportError, write_report};
 pub use scale::{Guest, Scale, split_unit};

@@ -1,6 +1,6 @@
 //! The report's figures, drawn with plotters into a bitmap and written as PNG: grouped
-//! bars with ±1 std error bars (several panels side by side), histograms, and paths
-//! over a river seen from above.
+//! bars with ±1 std error bars (several panels side by side), curves, histograms, and
+//! paths over a river seen from above.
 
 use std::path::Path;
 
@@ -84,6 +84,28 @@ pub struct Track {
     pub points: Vec<[f32; 2]>,
     /// Drawn as separate dots (places) instead of a line (a path).
     pub dots: bool,
+}
+
+/// A curve: a name for the legend, a colour, and its `(x, y)` points.
+#[derive(Debug, Clone)]
+pub struct Line {
+    /// Legend entry.
+    pub name: String,
+    /// Colour.
+    pub colour: RGBColor,
+    /// The points, in order of x.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel of curves, on its own y range.
+#[derive(Debug, Clone)]
+pub struct LinePanel {
+    /// Panel title.
+    pub title: String,
+    /// What y is.
+    pub y_label: String,
+    /// The curves.
+    pub lines: Vec<Line>,
 }
 
 /// The colour of each controller type in every figure.
@@ -207,6 +229,74 @@ pub fn grouped_bars(
                 .border_style(BLACK)
                 .label_font(("sans-serif", 13))
                 .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|x| e(x.to_string()))?;
+        }
+        root.present().map_err(|x| e(x.to_string()))?;
+    }
+    write_png(path, &buf, width, HEIGHT)
+}
+
+/// Draws `panels` of curves side by side under one title into `path` (PNG), each panel
+/// on the range of its own values.
+pub fn line_panels(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[LinePanel],
+) -> Result<(), PlotError> {
+    register_font();
+    let e = err(path);
+    let width = PANEL_W * panels.len().max(1) as u32;
+    let mut buf = vec![255u8; (width * HEIGHT * 3) as usize];
+    {
+        let root = titled_root(&mut buf, width, title, &e)?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        for (area, panel) in areas.iter().zip(panels) {
+            let points = || panel.lines.iter().flat_map(|l| l.points.iter().copied());
+            let (x0, x1) = points().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.0), hi.max(p.0))
+            });
+            let (y0, y1) = points().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.1), hi.max(p.1))
+            });
+            let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
+            let pad = if y0 < y1 { 0.05 * (y1 - y0) } else { 0.5 };
+            let (y0, y1) = if y0.is_finite() {
+                (y0 - pad, y1 + pad)
+            } else {
+                (0.0, 1.0)
+            };
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 16))
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(64)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(|x| e(x.to_string()))?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .x_label_formatter(&|x| format!("{x}"))
+                .y_desc(&panel.y_label)
+                .label_style(("sans-serif", 13))
+                .draw()
+                .map_err(|x| e(x.to_string()))?;
+            for line in &panel.lines {
+                let colour = line.colour;
+                chart
+                    .draw_series(LineSeries::new(line.points.clone(), colour.stroke_width(2)))
+                    .map_err(|x| e(x.to_string()))?
+                    .label(line.name.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 14, y)], colour.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
                 .draw()
                 .map_err(|x| e(x.to_string()))?;
         }

@@ -37,6 +37,48 @@ pub struct TrainConfig {
     pub holdout_fraction: f64,
     /// Seed of the split, the shuffles, dropout and the VAE's noise (default: 0).
     pub seed: u64,
+    /// Stop before `epochs` once the held-out curves have levelled off (default: never).
+    pub plateau: Option<Plateau>,
+}
+
+/// When training stops early: the held-out curves (for the β-VAE its reconstruction and
+/// KL terms, otherwise the held-out loss) have each moved, between the means of the last
+/// `window` epochs and of the `window` before, by at most `tolerance` times the range
+/// the curve has spanned since its first epoch.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Plateau {
+    /// Epochs per window (at least 1); the test needs `2 × window` epochs.
+    pub window: usize,
+    /// Largest change of a window mean, as a share of the curve's range, that counts as
+    /// levelled off.
+    pub tolerance: f64,
+}
+
+impl Plateau {
+    /// Whether the held-out curves of `losses` have levelled off.
+    pub fn reached(&self, losses: &[EpochLoss]) -> bool {
+        self.levelled(&holdout_curves(losses))
+    }
+
+    /// Whether every curve in `curves` (one value per epoch each) has levelled off.
+    fn levelled(&self, curves: &[Vec<f64>]) -> bool {
+        let w = self.window.max(1);
+        !curves.is_empty()
+            && curves.iter().all(|c| {
+                if c.len() < 2 * w {
+                    return false;
+                }
+                let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+                let last = mean(&c[c.len() - w..]);
+                let before = mean(&c[c.len() - 2 * w..c.len() - w]);
+                let (lo, hi) = c
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                        (lo.min(v), hi.max(v))
+                    });
+                (last - before).abs() <= self.tolerance * (hi - lo)
+            })
+    }
 }
 
 impl Default for TrainConfig {
@@ -48,6 +90,7 @@ impl Default for TrainConfig {
             weight_decay: 1e-4,
             holdout_fraction: 0.1,
             seed: 0,
+            plateau: None,
         }
     }
 }
@@ -97,6 +140,9 @@ struct BatchLoss {
     terms: Option<(Tensor, Tensor)>,
 }
 
+/// A held-out minibatch's mean loss and, for the β-VAE, its reconstruction and KL terms.
+type EvalLoss = (f32, Option<(f32, f32)>);
+
 /// Trains the β-VAE on `images` (any size; area-averaged to 64×64) with its β-VAE_h loss.
 pub fn train_vae(
     model: &mut Model<BetaVae>,
@@ -126,7 +172,11 @@ pub fn train_vae(
         &mut |idx| {
             let x = net_input::to_batch(images, idx)?;
             let zeros = Tensor::zeros((idx.len(), latent), DType::F32, &Device::Cpu)?;
-            vae.loss(&x, &zeros)?.total.to_scalar::<f32>()
+            let loss = vae.loss(&x, &zeros)?;
+            Ok((
+                loss.total.to_scalar::<f32>()?,
+                Some((loss.recon.to_scalar::<f32>()?, loss.kl.to_scalar::<f32>()?)),
+            ))
         },
     )?;
     record(model, images.len(), cfg, &losses);
@@ -164,7 +214,7 @@ pub fn train_e2e(
         },
         &mut |idx| {
             let pred = net.forward(&net_input::to_batch(images, idx)?)?;
-            mse(&pred, idx)?.to_scalar::<f32>()
+            Ok((mse(&pred, idx)?.to_scalar::<f32>()?, None))
         },
     )?;
     record(model, images.len(), cfg, &losses);
@@ -221,7 +271,7 @@ pub fn train_head_on_latents(
                 terms: None,
             })
         },
-        &mut |idx| mse(idx)?.to_scalar::<f32>(),
+        &mut |idx| Ok((mse(idx)?.to_scalar::<f32>()?, None)),
     )?;
     record(model, n, cfg, &losses);
     model.meta.training.encoder_sha256 = vae.sha256.clone();
@@ -250,15 +300,15 @@ pub fn encode_latents(vae: &Model<BetaVae>, images: &[Frame]) -> candle_core::Re
 }
 
 /// The shared loop: split, then per epoch shuffle, step each minibatch, evaluate the
-/// holdout. `batch_loss` runs in training mode; `eval_loss` gives a minibatch's mean loss
-/// in evaluation mode.
+/// holdout, and stop early at `cfg.plateau`. `batch_loss` runs in training mode;
+/// `eval_loss` gives a minibatch's mean losses in evaluation mode.
 fn fit<N: Network>(
     model: &Model<N>,
     n: usize,
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(&Progress),
     batch_loss: &mut dyn FnMut(&[usize], &mut ChaCha8Rng) -> candle_core::Result<BatchLoss>,
-    eval_loss: &mut dyn FnMut(&[usize]) -> candle_core::Result<f32>,
+    eval_loss: &mut dyn FnMut(&[usize]) -> candle_core::Result<EvalLoss>,
 ) -> Result<Vec<EpochLoss>, TrainError> {
     if cfg.batch_size == 0 {
         return Err(TrainError::BadConfig("batch size 0".to_string()));
@@ -312,25 +362,48 @@ fn fit<N: Network>(
                 loss: value,
             });
         }
-        let holdout_loss = if holdout.is_empty() {
-            None
-        } else {
-            let mut total = 0.0;
+        let (mut holdout_loss, mut holdout_terms) = (None, None);
+        if !holdout.is_empty() {
+            let (mut total, mut r, mut k, mut terms) = (0.0, 0.0, 0.0, false);
             for idx in holdout.chunks(cfg.batch_size) {
-                total += f64::from(eval_loss(idx)?) * idx.len() as f64;
+                let (loss, parts) = eval_loss(idx)?;
+                let weight = idx.len() as f64 / holdout.len() as f64;
+                total += f64::from(loss) * weight;
+                if let Some((a, b)) = parts {
+                    r += f64::from(a) * weight;
+                    k += f64::from(b) * weight;
+                    terms = true;
+                }
             }
-            Some(total / holdout.len() as f64)
-        };
+            holdout_loss = Some(total);
+            holdout_terms = terms.then_some((r, k));
+        }
         losses.push(EpochLoss {
             epoch: first_epoch + epoch,
             train: sum / batches as f64,
             holdout: holdout_loss,
             recon: has_terms.then_some(recon / batches as f64),
             kl: has_terms.then_some(kl / batches as f64),
+            holdout_recon: holdout_terms.map(|t| t.0),
+            holdout_kl: holdout_terms.map(|t| t.1),
             seconds: start.elapsed().as_secs_f64(),
         });
+        if cfg.plateau.is_some_and(|p| p.reached(&losses)) {
+            break;
+        }
     }
     Ok(losses)
+}
+
+/// The held-out curves a plateau is judged on: the β-VAE's reconstruction and KL terms,
+/// or else the held-out loss; none without a holdout.
+fn holdout_curves(losses: &[EpochLoss]) -> Vec<Vec<f64>> {
+    let curve =
+        |f: fn(&EpochLoss) -> Option<f64>| -> Option<Vec<f64>> { losses.iter().map(f).collect() };
+    match curve(|l| l.holdout_recon).zip(curve(|l| l.holdout_kl)) {
+        Some((recon, kl)) => vec![recon, kl],
+        None => curve(|l| l.holdout).into_iter().collect(),
+    }
 }
 
 /// The number of the next epoch after `history`.
@@ -416,6 +489,69 @@ mod tests {
         let losses = train_vae(&mut model, &images, &cfg, &mut |_| {})?;
         assert!(losses[2].train < losses[0].train, "{losses:?}");
         assert!(losses.iter().all(|l| l.recon.is_some() && l.kl.is_some()));
+        // No holdout, no held-out terms.
+        assert!(losses.iter().all(|l| l.holdout_recon.is_none()));
+        Ok(())
+    }
+
+    #[test]
+    fn vae_holdout_terms_add_up_to_its_holdout_loss() -> Result<(), TrainError> {
+        let (images, _) = blob_dataset(10, 4);
+        let mut model = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+        let cfg = TrainConfig {
+            batch_size: 4,
+            holdout_fraction: 0.3,
+            ..one_batch(1)
+        };
+        let losses = train_vae(&mut model, &images, &cfg, &mut |_| {})?;
+        let l = &losses[0];
+        let (total, recon, kl) = (
+            l.holdout.unwrap(),
+            l.holdout_recon.unwrap(),
+            l.holdout_kl.unwrap(),
+        );
+        let beta = VaeConfig::paper().beta;
+        assert!((recon + beta * kl - total).abs() < 1e-3 * total, "{l:?}");
+        assert!(kl >= 0.0 && recon > 0.0, "{l:?}");
+        Ok(())
+    }
+
+    #[test]
+    fn a_plateau_needs_every_curve_level_over_two_windows() {
+        let p = Plateau {
+            window: 2,
+            tolerance: 0.05,
+        };
+        let falling = vec![10.0, 9.0, 8.0, 7.0];
+        let level = vec![20.0, 11.0, 10.02, 10.0, 10.01, 9.99];
+        assert!(p.levelled(std::slice::from_ref(&level)));
+        assert!(!p.levelled(std::slice::from_ref(&falling)));
+        assert!(!p.levelled(&[level.clone(), falling]));
+        // Rising counts as moving too (the KL term climbs while the latent opens up).
+        assert!(!p.levelled(&[level.clone(), vec![1.0, 1.0, 1.0, 1.0, 2.0, 2.0]]));
+        // Noise within a few per cent of what the curve came down counts as level.
+        assert!(p.levelled(&[vec![5.0, 1.0, 1.1, 1.0, 1.05, 1.1]]));
+        assert!(
+            !p.levelled(&[level[..3].to_vec()]),
+            "three epochs are too few"
+        );
+        assert!(!p.levelled(&[]));
+    }
+
+    #[test]
+    fn training_stops_at_a_plateau() -> Result<(), TrainError> {
+        let (images, yaw) = blob_dataset(16, 3);
+        let mut model = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
+        let cfg = TrainConfig {
+            holdout_fraction: 0.25,
+            plateau: Some(Plateau {
+                window: 1,
+                tolerance: f64::INFINITY,
+            }),
+            ..one_batch(9)
+        };
+        let losses = train_e2e(&mut model, &images, &yaw, &cfg, &mut |_| {})?;
+        assert_eq!(losses.len(), 2, "any change counts as level: two epochs");
         Ok(())
     }
 

@@ -63,6 +63,12 @@ pub struct EpochLoss {
     pub recon: Option<f64>,
     /// β-VAE only: mean KL term per image (before the factor β).
     pub kl: Option<f64>,
+    /// β-VAE only: the reconstruction term on the held-out images, at the latent mean.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout_recon: Option<f64>,
+    /// β-VAE only: the KL term on the held-out images.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout_kl: Option<f64>,
     /// Wall-clock time of the epoch, s.
     pub seconds: f64,
 }
