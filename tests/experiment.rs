@@ -411,6 +411,16 @@ fn a_users_controller_flies_the_studys_test_flights_and_is_reported_beside_the_g
     }
     assert_eq!(md.matches("(best of its group)").count(), 3, "{md}");
     assert_resumes("smoke", &out, &["--controller", &spec], 7);
+    // A further controller joins the finished study: only it flies, and the report and
+    // study.json keep all three.
+    assert_resumes("smoke", &out, &["--controller", "straight"], 7);
+    let third: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report/units/guest-3.json")).unwrap())
+            .unwrap();
+    assert_eq!(third["controller"], "straight", "{third}");
+    let study_json = std::fs::read_to_string(out.join("study.json")).unwrap();
+    assert_eq!(study_json.matches("\"spec\"").count(), 3, "{study_json}");
+    assert_resumes("smoke", &out, &[], 8);
 
     // Another model under the same name is another study; a missing one is refused at once.
     let o = rivernav(&[

@@ -119,7 +119,8 @@ fn read_file(path: &Path) -> Result<Vec<u8>, StudyError> {
 
 /// Runs the units of `shard` (all without one) into `out`, resuming committed ones, and,
 /// when every unit is here, writes the report (`out/REPORT.md`, the rest in `out/report/`). Wall times go to
-/// `units/NAME/timing.json`, apart from the results.
+/// `units/NAME/timing.json`, apart from the results. An unsharded study resumed with
+/// guests it lacks keeps its own and flies only the new ones.
 pub fn run_study(
     scale: &Scale,
     shard: Option<Shard>,
@@ -130,24 +131,42 @@ pub fn run_study(
     progress: &mut (dyn FnMut(StudyProgress<'_>) + Send),
 ) -> Result<Option<PathBuf>, StudyError> {
     crate::threads::on_one_rayon_thread(|| {
-        let study = StudyFile {
-            scale: scale.clone(),
-            shard,
-        };
         let study_path = out.join("study.json");
-        if study_path.exists() {
+        let scale = &if study_path.exists() {
             let stored: StudyFile = read_json(&study_path)?;
-            if stored != study {
+            // An unsharded study takes further guests; a shard's units would renumber.
+            let joined = (stored.shard.is_none() && shard.is_none())
+                .then(|| stored.scale.with_new_guests(scale))
+                .flatten();
+            let Some(joined) = joined else {
                 return Err(StudyError::Mismatch(format!(
-                    "{} holds a study of another scale, shard or set of --controller models ({} {:?}); choose another --out",
+                    "{} holds a study of another scale, shard or --controller model ({} {:?}); \
+                     choose another --out",
                     out.display(),
                     stored.scale.name,
                     stored.shard
                 )));
+            };
+            if joined != stored.scale {
+                write_json(
+                    &study_path,
+                    &StudyFile {
+                        scale: joined.clone(),
+                        shard,
+                    },
+                )?;
             }
+            joined
         } else {
-            write_json(&study_path, &study)?;
-        }
+            write_json(
+                &study_path,
+                &StudyFile {
+                    scale: scale.clone(),
+                    shard,
+                },
+            )?;
+            scale.clone()
+        };
         let all = scale.units();
         let mine: Vec<&String> = all
             .iter()

@@ -166,6 +166,28 @@ impl Scale {
             .collect()
     }
 
+    /// This study (stored in a folder) with the `given` study's guests that it lacks added
+    /// after its own, when the two differ in nothing else; none when they do, or when a
+    /// guest of the same controller has a changed model file.
+    pub fn with_new_guests(&self, given: &Scale) -> Option<Scale> {
+        let bare = |s: &Scale| Scale {
+            guests: Vec::new(),
+            ..s.clone()
+        };
+        if bare(self) != bare(given) {
+            return None;
+        }
+        let mut joined = self.clone();
+        for guest in &given.guests {
+            match self.guests.iter().find(|g| g.spec == guest.spec) {
+                Some(same) if same == guest => {}
+                Some(_) => return None,
+                None => joined.guests.push(guest.clone()),
+            }
+        }
+        Some(joined)
+    }
+
     /// The study's independent units, in order: one per pilot, then the teach-and-repeat
     /// baseline, the map similarity and one per guest controller; with several study
     /// seeds, each is `seedS/UNIT`.
@@ -202,6 +224,26 @@ pub fn split_unit(name: &str) -> (u32, &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_stored_study_takes_new_guests_after_its_own_and_nothing_else() {
+        let guest = |name: &str| Guest::of(ControllerSpec::parse(name).unwrap()).unwrap();
+        let mut stored = Scale::smoke();
+        stored.guests = vec![guest("straight")];
+        let mut given = Scale::smoke();
+        given.guests = vec![guest("ridge"), guest("straight")];
+        let joined = stored.with_new_guests(&given).unwrap();
+        assert_eq!(joined.guests, [guest("straight"), guest("ridge")]);
+        // Given none, or the same: the stored study as it is.
+        assert_eq!(stored.with_new_guests(&Scale::smoke()).unwrap(), stored);
+        // A changed model under the same controller, or another scale, is another study.
+        let mut changed = stored.clone();
+        changed.guests[0].sha256 = Some("0".repeat(64));
+        assert!(stored.with_new_guests(&changed).is_none());
+        let mut other = given.clone();
+        other.iterations += 1;
+        assert!(stored.with_new_guests(&other).is_none());
+    }
 
     #[test]
     fn several_study_seeds_repeat_every_unit_under_its_seed() {
