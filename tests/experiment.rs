@@ -224,6 +224,9 @@ fn shards_merged_equal_the_unsharded_study() {
     );
 
     assert_resumes("smoke", &whole, &[], 5);
+    // A requeued shard resumes in its folder.
+    let owned = std::fs::read_dir(shard("0").join("units")).unwrap().count();
+    assert_resumes("smoke", &shard("0"), &["--shard", "0/2"], owned);
 }
 
 #[test]

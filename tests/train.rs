@@ -114,6 +114,10 @@ fn assets_are_made_by_one_command_with_the_vae_curves() {
     assert_eq!(csv.lines().count(), 1 + vae.meta.losses.len());
     let png = image::open(curves.join("vae_curves.png")).expect("the curves' PNG");
     assert!(png.width() > 500);
+    assert!(
+        !dir.join(".train-assets.partial").exists(),
+        "the staging folder is gone once the weights are in place"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -124,6 +128,12 @@ fn a_bad_plateau_tolerance_is_refused() {
             "train",
             "vae",
             "--plateau-tolerance=-1",
+            "--maps",
+            "map1",
+            "--views",
+            "1",
+            "--epochs",
+            "1",
             "--out",
             "/nonexistent/x",
         ])

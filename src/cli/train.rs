@@ -12,7 +12,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use rivernav::dagger::{CloneOptions, clone_expert, train_vae_on_views};
+use rivernav::dagger::{CloneOptions, VAE_MAX_EPOCHS, clone_expert, train_vae_on_views};
 use rivernav::experiment::{Line, LinePanel, line_panels};
 use rivernav::files::{sha256_file, write_atomically};
 use rivernav::nets::{EpochLoss, Plateau, Progress};
@@ -82,9 +82,9 @@ pub struct TrainArgs {
 
 /// Runs `train`.
 pub fn run(a: &TrainArgs) -> anyhow::Result<()> {
-    if a.plateau_tolerance.is_nan() || a.plateau_tolerance < 0.0 {
+    if !(a.plateau_tolerance.is_finite() && a.plateau_tolerance >= 0.0) {
         anyhow::bail!(
-            "--plateau-tolerance {}: give a share of 0 or more, e.g. 0.05",
+            "--plateau-tolerance {}: give a finite share of 0 or more, e.g. 0.05",
             a.plateau_tolerance
         );
     }
@@ -103,44 +103,77 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<()> {
         out,
         encoder,
     };
-    let kinds = [
-        (Kind::Vae, None),
-        (Kind::E2e, Some(ControllerKind::E2e)),
-        (Kind::Head, Some(ControllerKind::Vae)),
-        (Kind::Ridge, Some(ControllerKind::Ridge)),
-    ];
+    let controller = |kind| match kind {
+        Kind::Vae | Kind::Assets => None,
+        Kind::E2e => Some(ControllerKind::E2e),
+        Kind::Head => Some(ControllerKind::Vae),
+        Kind::Ridge => Some(ControllerKind::Ridge),
+    };
     let file = |c: Option<ControllerKind>| {
         c.map_or(VAE_ENCODER_FILE, |c| c.weights_file().unwrap_or_default())
     };
-    if a.kind == Kind::Assets {
-        let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("assets"));
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
-        let curves = a
-            .curves
+    if a.kind != Kind::Assets {
+        let c = controller(a.kind);
+        let out = a
+            .out
             .clone()
-            .unwrap_or_else(|| PathBuf::from("docs/vae-training"));
-        let encoder = dir.join(VAE_ENCODER_FILE);
-        for (i, (kind, controller)) in kinds.into_iter().enumerate() {
-            eprintln!("[{}/{}] {kind:?}", i + 1, kinds.len());
-            let o = options(dir.join(file(controller)), encoder.clone());
-            train_one(controller, &o, Some(&curves))?;
+            .unwrap_or_else(|| PathBuf::from("assets").join(file(c)));
+        train_one(c, &options(out, a.vae.clone()), a.curves.as_deref())?;
+        if let Some(dir) = &a.curves {
+            eprintln!("curves: {}", dir.join("vae_curves.png").display());
         }
         return Ok(());
     }
-    let controller = kinds
-        .iter()
-        .find(|(k, _)| *k == a.kind)
-        .and_then(|(_, c)| *c);
-    let out = a
-        .out
+    // All four into a staging folder beside the target, moved in only once all are made,
+    // so that a failed run never leaves a new encoder beside a head trained on the old.
+    let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("assets"));
+    let curves = a
+        .curves
         .clone()
-        .unwrap_or_else(|| PathBuf::from("assets").join(file(controller)));
-    train_one(
-        controller,
-        &options(out, a.vae.clone()),
-        a.curves.as_deref(),
-    )
+        .unwrap_or_else(|| PathBuf::from("docs/vae-training"));
+    let staging = dir.join(".train-assets.partial");
+    if staging.exists() {
+        // What a stopped run left: started again from nothing.
+        std::fs::remove_dir_all(&staging)
+            .with_context(|| format!("{}: cannot clear the staging folder", staging.display()))?;
+    }
+    let kinds = [Kind::Vae, Kind::E2e, Kind::Head, Kind::Ridge];
+    for (i, kind) in kinds.into_iter().enumerate() {
+        eprintln!("[{}/{}] {kind:?}", i + 1, kinds.len());
+        let c = controller(kind);
+        let o = options(staging.join(file(c)), staging.join(VAE_ENCODER_FILE));
+        train_one(c, &o, Some(&staging))?;
+    }
+    for (from, to) in std::fs::read_dir(&staging)
+        .with_context(|| format!("{}: cannot list the new weights", staging.display()))?
+        .map(|e| e.map(|e| e.path()))
+        .collect::<std::io::Result<Vec<_>>>()?
+        .into_iter()
+        .map(|p| {
+            let name = p.file_name().unwrap_or_default().to_owned();
+            let to = if name.to_string_lossy().starts_with("vae_curves.") {
+                curves.join(name)
+            } else {
+                dir.join(name)
+            };
+            (p, to)
+        })
+    {
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("{}: cannot create the folder", parent.display()))?;
+        }
+        std::fs::rename(&from, &to)
+            .with_context(|| format!("cannot move {} to {}", from.display(), to.display()))?;
+    }
+    std::fs::remove_dir(&staging)
+        .with_context(|| format!("{}: cannot remove the staging folder", staging.display()))?;
+    eprintln!(
+        "the weights are in {}, the β-VAE's curves in {}",
+        dir.display(),
+        curves.display()
+    );
+    Ok(())
 }
 
 /// Trains one weights file: the β-VAE (`controller` none, its curves into `curves`) or a
@@ -166,7 +199,8 @@ fn train_one(
             views.finish_and_clear();
             batches.finish_and_clear();
             eprintln!("{}", epoch_table(&losses));
-            let epochs = options.epochs.unwrap_or(40);
+            let epochs = options.epochs.unwrap_or(VAE_MAX_EPOCHS);
+            let held_out = losses.iter().all(|l| l.holdout_recon.is_some());
             match options.plateau {
                 Some(p) if p.reached(&losses) => eprintln!(
                     "held-out reconstruction and KL levelled off (window {}, tolerance {}) \
@@ -175,6 +209,14 @@ fn train_one(
                     p.tolerance,
                     losses.len()
                 ),
+                Some(_) if !held_out => eprintln!(
+                    "too few images to hold any out: trained all {epochs} epochs, with no \
+                     plateau test"
+                ),
+                Some(p) if epochs < p.window.saturating_mul(2) => eprintln!(
+                    "{epochs} epochs are fewer than two windows of {}: no plateau test",
+                    p.window
+                ),
                 Some(_) => eprintln!(
                     "the held-out curves had not levelled off by the last of {epochs} epochs"
                 ),
@@ -182,7 +224,6 @@ fn train_one(
             }
             if let Some(dir) = curves {
                 write_curves(dir, &losses)?;
-                eprintln!("curves: {}", dir.join("vae_curves.png").display());
             }
             println!("{}: sha256 {sha}", out.display());
         }
@@ -229,8 +270,6 @@ fn epoch_table(losses: &[EpochLoss]) -> String {
 /// Writes `vae_curves.csv` and `vae_curves.png` (reconstruction and KL terms, training and
 /// held out, per epoch) into `dir`.
 fn write_curves(dir: &Path, losses: &[EpochLoss]) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
     write_atomically(&dir.join("vae_curves.csv"), epoch_table(losses).as_bytes())?;
     let line = |name: &str, colour, f: fn(&EpochLoss) -> Option<f64>| Line {
         name: name.to_string(),

@@ -70,6 +70,9 @@ pub enum CloneError {
     Candle(#[from] candle_core::Error),
 }
 
+/// The β-VAE's epochs at most when none are given (it stops earlier at a plateau).
+pub const VAE_MAX_EPOCHS: usize = 40;
+
 /// Resolves and generates the maps.
 fn worlds(maps: &[String]) -> Result<Vec<(String, World)>, CloneError> {
     if maps.is_empty() {
@@ -116,7 +119,7 @@ pub fn train_vae_on_views(
         ..TrainingData::default()
     };
     let cfg = TrainConfig {
-        epochs: options.epochs.unwrap_or(40),
+        epochs: options.epochs.unwrap_or(VAE_MAX_EPOCHS),
         seed: options.seed,
         plateau: options.plateau,
         ..TrainConfig::default()

@@ -17,7 +17,7 @@ mod timing;
 mod trainer;
 mod views;
 
-pub use cloning::{CloneOptions, clone_expert, train_vae_on_views};
+pub use cloning::{CloneOptions, VAE_MAX_EPOCHS, clone_expert, train_vae_on_views};
 pub use dataset::{
     CHUNK_EXT, Chunk, ChunkHeader, DataSample, DatasetError, SampleMeta, chunk_path, read_all,
     read_chunk, write_chunk,

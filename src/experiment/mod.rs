@@ -132,13 +132,20 @@ pub fn run_study(
 ) -> Result<Option<PathBuf>, StudyError> {
     crate::threads::on_one_rayon_thread(|| {
         let study_path = out.join("study.json");
-        let scale = &if study_path.exists() {
+        let given = StudyFile {
+            scale: scale.clone(),
+            shard,
+        };
+        // The study in the folder, with any new guests joined; written once they flew.
+        let (mut joined, mut grew) = (None, false);
+        if study_path.exists() {
             let stored: StudyFile = read_json(&study_path)?;
+            let same = stored == given;
             // An unsharded study takes further guests; a shard's units would renumber.
-            let joined = (stored.shard.is_none() && shard.is_none())
+            let grown = (!same && stored.shard.is_none() && shard.is_none())
                 .then(|| stored.scale.with_new_guests(scale))
                 .flatten();
-            let Some(joined) = joined else {
+            if !same && grown.is_none() {
                 return Err(StudyError::Mismatch(format!(
                     "{} holds a study of another scale, shard or --controller model ({} {:?}); \
                      choose another --out",
@@ -146,27 +153,13 @@ pub fn run_study(
                     stored.scale.name,
                     stored.shard
                 )));
-            };
-            if joined != stored.scale {
-                write_json(
-                    &study_path,
-                    &StudyFile {
-                        scale: joined.clone(),
-                        shard,
-                    },
-                )?;
             }
-            joined
+            grew = grown.is_some();
+            joined = Some(grown.unwrap_or(stored.scale));
         } else {
-            write_json(
-                &study_path,
-                &StudyFile {
-                    scale: scale.clone(),
-                    shard,
-                },
-            )?;
-            scale.clone()
-        };
+            write_json(&study_path, &given)?;
+        }
+        let scale = joined.as_ref().unwrap_or(scale);
         let all = scale.units();
         let mine: Vec<&String> = all
             .iter()
@@ -209,6 +202,15 @@ pub fn run_study(
                 },
             )?;
             write_json(&path, &result)?;
+        }
+        if grew {
+            write_json(
+                &study_path,
+                &StudyFile {
+                    scale: scale.clone(),
+                    shard,
+                },
+            )?;
         }
         if mine.len() == all.len() {
             let results = read_results(out, &all)?;

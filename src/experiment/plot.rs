@@ -253,20 +253,24 @@ pub fn line_panels(
         let root = titled_root(&mut buf, width, title, &e)?;
         let areas = root.split_evenly((1, panels.len().max(1)));
         for (area, panel) in areas.iter().zip(panels) {
-            let points = || panel.lines.iter().flat_map(|l| l.points.iter().copied());
-            let (x0, x1) = points().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.0), hi.max(p.0))
-            });
-            let (y0, y1) = points().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.1), hi.max(p.1))
-            });
-            let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
-            let pad = if y0 < y1 { 0.05 * (y1 - y0) } else { 0.5 };
-            let (y0, y1) = if y0.is_finite() {
-                (y0 - pad, y1 + pad)
-            } else {
-                (0.0, 1.0)
+            // Points that are not numbers are left out; one point gets a range around it.
+            let finite = |l: &Line| -> Vec<(f64, f64)> {
+                let ok = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+                l.points.iter().filter(ok).copied().collect()
             };
+            let all: Vec<(f64, f64)> = panel.lines.iter().flat_map(finite).collect();
+            let span = |v: &mut dyn Iterator<Item = f64>| {
+                let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                    (lo.min(x), hi.max(x))
+                });
+                match (lo.is_finite(), lo < hi) {
+                    (false, _) => (0.0, 1.0),
+                    (true, false) => (lo - 0.5, hi + 0.5),
+                    (true, true) => (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)),
+                }
+            };
+            let (x0, x1) = span(&mut all.iter().map(|p| p.0));
+            let (y0, y1) = span(&mut all.iter().map(|p| p.1));
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.title, ("sans-serif", 16))
                 .margin(8)
@@ -285,7 +289,9 @@ pub fn line_panels(
             for line in &panel.lines {
                 let colour = line.colour;
                 chart
-                    .draw_series(LineSeries::new(line.points.clone(), colour.stroke_width(2)))
+                    .draw_series(
+                        LineSeries::new(finite(line), colour.stroke_width(2)).point_size(3),
+                    )
                     .map_err(|x| e(x.to_string()))?
                     .label(line.name.clone())
                     .legend(move |(x, y)| {

@@ -179,7 +179,7 @@ impl Scale {
         }
         let mut joined = self.clone();
         for guest in &given.guests {
-            match self.guests.iter().find(|g| g.spec == guest.spec) {
+            match joined.guests.iter().find(|g| g.spec == guest.spec) {
                 Some(same) if same == guest => {}
                 Some(_) => return None,
                 None => joined.guests.push(guest.clone()),
@@ -231,7 +231,7 @@ mod tests {
         let mut stored = Scale::smoke();
         stored.guests = vec![guest("straight")];
         let mut given = Scale::smoke();
-        given.guests = vec![guest("ridge"), guest("straight")];
+        given.guests = vec![guest("ridge"), guest("straight"), guest("ridge")];
         let joined = stored.with_new_guests(&given).unwrap();
         assert_eq!(joined.guests, [guest("straight"), guest("ridge")]);
         // Given none, or the same: the stored study as it is.

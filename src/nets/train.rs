@@ -65,7 +65,7 @@ impl Plateau {
         let w = self.window.max(1);
         !curves.is_empty()
             && curves.iter().all(|c| {
-                if c.len() < 2 * w {
+                if c.len() < w.saturating_mul(2) {
                     return false;
                 }
                 let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
@@ -129,6 +129,17 @@ pub enum TrainError {
     /// A setting is out of range.
     #[error("bad training setting: {0}")]
     BadConfig(String),
+    /// The loss stopped being a number: the weights are not worth keeping.
+    #[error(
+        "training diverged in epoch {epoch}: the loss is {loss}; try a lower learning rate \
+         or check the images"
+    )]
+    Diverged {
+        /// The epoch, from 1.
+        epoch: usize,
+        /// The loss that is not finite.
+        loss: f64,
+    },
     /// candle failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
@@ -378,6 +389,16 @@ fn fit<N: Network>(
             holdout_loss = Some(total);
             holdout_terms = terms.then_some((r, k));
         }
+        let epoch_loss = [Some(sum / batches as f64), holdout_loss]
+            .into_iter()
+            .flatten()
+            .find(|l| !l.is_finite());
+        if let Some(loss) = epoch_loss {
+            return Err(TrainError::Diverged {
+                epoch: first_epoch + epoch,
+                loss,
+            });
+        }
         losses.push(EpochLoss {
             epoch: first_epoch + epoch,
             train: sum / batches as f64,
@@ -495,24 +516,41 @@ mod tests {
     }
 
     #[test]
-    fn vae_holdout_terms_add_up_to_its_holdout_loss() -> Result<(), TrainError> {
+    fn vae_holdout_terms_are_per_image_means_that_add_up() -> Result<(), TrainError> {
         let (images, _) = blob_dataset(10, 4);
-        let mut model = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
-        let cfg = TrainConfig {
-            batch_size: 4,
-            holdout_fraction: 0.3,
-            ..one_batch(1)
+        // No learning: the held-out terms depend only on how they are averaged.
+        let held_out = |batch_size| -> Result<EpochLoss, TrainError> {
+            let mut model = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+            let cfg = TrainConfig {
+                batch_size,
+                holdout_fraction: 0.3,
+                learning_rate: 0.0,
+                ..one_batch(1)
+            };
+            Ok(train_vae(&mut model, &images, &cfg, &mut |_| {})?.remove(0))
         };
-        let losses = train_vae(&mut model, &images, &cfg, &mut |_| {})?;
-        let l = &losses[0];
-        let (total, recon, kl) = (
-            l.holdout.unwrap(),
-            l.holdout_recon.unwrap(),
-            l.holdout_kl.unwrap(),
-        );
+        // Three held-out images: chunks of 2 + 1 against one chunk.
+        let (chunked, whole) = (held_out(2)?, held_out(16)?);
+        let terms = |l: &EpochLoss| {
+            [
+                l.holdout.unwrap(),
+                l.holdout_recon.unwrap(),
+                l.holdout_kl.unwrap(),
+            ]
+        };
+        for (a, b) in terms(&chunked).iter().zip(terms(&whole)) {
+            assert!(
+                (a - b).abs() <= 1e-4 * b.abs().max(1.0),
+                "{chunked:?} against {whole:?}"
+            );
+        }
+        let [total, recon, kl] = terms(&whole);
         let beta = VaeConfig::paper().beta;
-        assert!((recon + beta * kl - total).abs() < 1e-3 * total, "{l:?}");
-        assert!(kl >= 0.0 && recon > 0.0, "{l:?}");
+        assert!(
+            (recon + beta * kl - total).abs() < 1e-3 * total,
+            "{whole:?}"
+        );
+        assert!(kl >= 0.0 && recon > 0.0, "{whole:?}");
         Ok(())
     }
 
@@ -594,6 +632,13 @@ mod tests {
         ));
         let err = train_e2e(&mut model, &[], &[], &one_batch(1), &mut |_| {});
         assert!(matches!(err, Err(TrainError::NoData)));
+        // Labels that are not numbers make a loss that is not one: refused, not saved.
+        let nan = vec![f32::NAN; 4];
+        let err = train_e2e(&mut model, &images, &nan, &one_batch(3), &mut |_| {});
+        assert!(
+            matches!(err, Err(TrainError::Diverged { epoch: 1, .. })),
+            "{err:?}"
+        );
         Ok(())
     }
 }

@@ -156,7 +156,7 @@ pub enum ControllerError {
         name: String,
     },
     /// No weights given and none shipped.
-    #[error("no weights for '{name}': {} does not exist; train them with `rivernav train {name}` or pass --weights FILE", path.display())]
+    #[error("no weights for '{name}': {} does not exist; make the shipped set with `rivernav train assets` or pass --weights FILE", path.display())]
     NoWeights {
         /// The controller.
         name: String,
