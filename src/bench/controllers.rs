@@ -212,7 +212,7 @@ pub fn bench_training(images: usize, batch_size: usize) -> Result<TrainingThroug
     let rate = |start: Instant| images as f64 / start.elapsed().as_secs_f64();
     let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
     let start = Instant::now();
-    train_vae(&mut vae, &frames, &cfg, &mut |_| {})?;
+    train_vae(&mut vae, &frames, &cfg, &mut |_| {}, &mut |_, _, _| Ok(()))?;
     let vae_images_per_s = rate(start);
     let mut resnet = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
     let start = Instant::now();

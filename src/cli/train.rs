@@ -194,11 +194,31 @@ fn train_one(
         None => {
             let views = bar("rendering [{bar:40}] {pos}/{len} views ({elapsed})")?;
             views.set_length((options.views * options.maps.len()) as u64);
-            let (sha, losses) =
-                train_vae_on_views(options, &mut |n| views.inc(n as u64), &mut on_batch)?;
+            // Each epoch's row as it ends, and the curves so far, so a run of hours shows
+            // where it is and a stopped one keeps them (its weights are kept per epoch).
+            let mut on_epoch = |so_far: &[EpochLoss]| {
+                let table = epoch_table(so_far);
+                let (header, row) = (table.lines().next(), table.lines().last());
+                batches.suspend(|| {
+                    if so_far.len() == 1 {
+                        eprintln!("{}", header.unwrap_or_default());
+                    }
+                    eprintln!("{}", row.unwrap_or_default());
+                });
+                if let Some(dir) = curves
+                    && let Err(e) = write_curves(dir, so_far)
+                {
+                    batches.suspend(|| eprintln!("warning: {e:#}"));
+                }
+            };
+            let (sha, losses) = train_vae_on_views(
+                options,
+                &mut |n| views.inc(n as u64),
+                &mut on_batch,
+                &mut on_epoch,
+            )?;
             views.finish_and_clear();
             batches.finish_and_clear();
-            eprintln!("{}", epoch_table(&losses));
             let epochs = options.epochs.unwrap_or(VAE_MAX_EPOCHS);
             let held_out = losses.iter().all(|l| l.holdout_recon.is_some());
             match options.plateau {

@@ -84,12 +84,15 @@ fn worlds(maps: &[String]) -> Result<Vec<(String, World)>, CloneError> {
 }
 
 /// Trains the β-VAE on `options.views` frames from seeded random poses per map (±40° off
-/// the river's heading) and writes it to `options.out`; `on_views(n)` after each `n`
-/// views rendered. Returns the weights' SHA-256 and the losses per epoch.
+/// the river's heading) and writes it to `options.out`, also after each epoch, so that a
+/// stopped run keeps its last whole one; `on_views(n)` after each `n` views rendered,
+/// `on_epoch` after each epoch with the losses so far. Returns the weights' SHA-256 and
+/// the losses per epoch.
 pub fn train_vae_on_views(
     options: &CloneOptions,
     on_views: &mut dyn FnMut(usize),
     progress: &mut dyn FnMut(&Progress),
+    on_epoch: &mut dyn FnMut(&[EpochLoss]),
 ) -> Result<(String, Vec<EpochLoss>), CloneError> {
     let worlds = worlds(&options.maps)?;
     let mut camera = Camera::new(CameraParams::default())?;
@@ -124,7 +127,17 @@ pub fn train_vae_on_views(
         plateau: options.plateau,
         ..TrainConfig::default()
     };
-    let losses = train_vae(&mut model, &images, &cfg, progress)?;
+    let losses = train_vae(
+        &mut model,
+        &images,
+        &cfg,
+        progress,
+        &mut |m, meta, so_far| {
+            m.write(&options.out, meta)?;
+            on_epoch(so_far);
+            Ok(())
+        },
+    )?;
     let sha = model.save(&options.out)?;
     Ok((sha, losses))
 }

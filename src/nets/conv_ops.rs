@@ -715,13 +715,29 @@ impl CustomOp1 for ChannelSum {
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
         let (_, c, h, w) = l.shape().dims4()?;
         let g = data(s, l, "gradient")?;
+        // Each plane on its own (in parallel, eight lanes so that it vectorises), then the
+        // planes of a channel in order: the same sums on any number of threads.
+        let planes: Vec<f64> = g.par_chunks((h * w).max(1)).map(plane_sum).collect();
         let mut sums = vec![0.0f64; c];
-        for (i, plane) in g.chunks((h * w).max(1)).enumerate() {
-            sums[i % c.max(1)] += plane.iter().map(|&v| f64::from(v)).sum::<f64>();
+        for (i, p) in planes.iter().enumerate() {
+            sums[i % c.max(1)] += p;
         }
         let sums = sums.into_iter().map(|v| v as f32).collect();
         Ok((CpuStorage::F32(sums), Shape::from(c)))
     }
+}
+
+/// The sum of `plane` in f64, over eight interleaved lanes.
+fn plane_sum(plane: &[f32]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let mut chunks = plane.chunks_exact(8);
+    for chunk in &mut chunks {
+        for (lane, &v) in lanes.iter_mut().zip(chunk) {
+            *lane += f64::from(v);
+        }
+    }
+    let rest: f64 = chunks.remainder().iter().map(|&v| f64::from(v)).sum();
+    lanes.iter().sum::<f64>() + rest
 }
 
 /// `(grad, res) → grad · [res > 0]`: a ReLU's backward pass from its output.

@@ -35,7 +35,7 @@ pub use resnet8::{ResNet8, ResNet8Config, ResNet8Fast};
 pub use ridge::{LambdaScore, RidgeError, RidgeFit, RidgeFitParams, RidgeModel, log_spaced};
 pub use ridge_file::{RidgeFile, RidgeMeta};
 pub use train::{
-    Plateau, Progress, TrainConfig, TrainError, encode_latents, train_e2e, train_head,
+    OnEpoch, Plateau, Progress, TrainConfig, TrainError, encode_latents, train_e2e, train_head,
     train_head_on_latents, train_vae,
 };
 pub use vae::{BetaVae, VaeConfig, VaeDecoderFast, VaeEncoder, VaeEncoderFast, VaeLoss};

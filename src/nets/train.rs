@@ -18,7 +18,7 @@ use super::mlp_head::MlpHead;
 use super::net_input;
 use super::resnet8::ResNet8;
 use super::vae::BetaVae;
-use super::weights::{EpochLoss, Model, Network};
+use super::weights::{EpochLoss, Model, ModelMeta, Network};
 use crate::flight::gaussian;
 use crate::observation::Frame;
 
@@ -143,7 +143,21 @@ pub enum TrainError {
     /// candle failed.
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+    /// A checkpoint could not be written.
+    #[error(transparent)]
+    Checkpoint(Box<crate::nets::WeightsError>),
 }
+
+impl From<crate::nets::WeightsError> for TrainError {
+    fn from(e: crate::nets::WeightsError) -> Self {
+        Self::Checkpoint(Box::new(e))
+    }
+}
+
+/// Called after each epoch with the model, its metadata as it would be saved now (the
+/// losses so far recorded) and this run's losses so far; an error stops the training.
+pub type OnEpoch<'a, N> =
+    dyn FnMut(&Model<N>, &ModelMeta, &[EpochLoss]) -> Result<(), TrainError> + 'a;
 
 /// One minibatch's losses: the total to minimise and, for the β-VAE, its two terms.
 struct BatchLoss {
@@ -154,24 +168,34 @@ struct BatchLoss {
 /// A held-out minibatch's mean loss and, for the β-VAE, its reconstruction and KL terms.
 type EvalLoss = (f32, Option<(f32, f32)>);
 
-/// Trains the β-VAE on `images` (any size; area-averaged to 64×64) with its β-VAE_h loss.
+/// Trains the β-VAE on `images` (any size; area-averaged to 64×64) with its β-VAE_h loss;
+/// `on_epoch` after each epoch (to keep a checkpoint, say: a run of hours).
 pub fn train_vae(
     model: &mut Model<BetaVae>,
     images: &[Frame],
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(&Progress),
+    on_epoch: &mut OnEpoch<'_, BetaVae>,
 ) -> Result<Vec<EpochLoss>, TrainError> {
     let latent = model.net.latent_dim();
-    let vae = &model.net;
+    let trained: &Model<BetaVae> = model;
+    let vae = &trained.net;
     let noise = |n: usize, rng: &mut ChaCha8Rng| {
         let v: Vec<f32> = (0..n * latent).map(|_| gaussian(rng)).collect();
         Tensor::from_vec(v, (n, latent), &Device::Cpu)
     };
     let losses = fit(
-        model,
+        trained,
         images.len(),
         cfg,
         progress,
+        &mut |so_far| {
+            on_epoch(
+                trained,
+                &recorded(trained, images.len(), cfg, so_far),
+                so_far,
+            )
+        },
         &mut |idx, rng| {
             let x = net_input::to_batch(images, idx)?;
             let loss = vae.loss(&x, &noise(idx.len(), rng)?)?;
@@ -216,6 +240,7 @@ pub fn train_e2e(
         images.len(),
         cfg,
         progress,
+        &mut |_| Ok(()),
         &mut |idx, rng| {
             let pred = net.forward_train(&net_input::to_batch(images, idx)?, rng)?;
             Ok(BatchLoss {
@@ -276,6 +301,7 @@ pub fn train_head_on_latents(
         n,
         cfg,
         progress,
+        &mut |_| Ok(()),
         &mut |idx, _| {
             Ok(BatchLoss {
                 total: mse(idx)?,
@@ -311,13 +337,15 @@ pub fn encode_latents(vae: &Model<BetaVae>, images: &[Frame]) -> candle_core::Re
 }
 
 /// The shared loop: split, then per epoch shuffle, step each minibatch, evaluate the
-/// holdout, and stop early at `cfg.plateau`. `batch_loss` runs in training mode;
-/// `eval_loss` gives a minibatch's mean losses in evaluation mode.
+/// holdout, tell `on_epoch` the losses so far, and stop early at `cfg.plateau`.
+/// `batch_loss` runs in training mode; `eval_loss` gives a minibatch's mean losses in
+/// evaluation mode.
 fn fit<N: Network>(
     model: &Model<N>,
     n: usize,
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(&Progress),
+    on_epoch: &mut dyn FnMut(&[EpochLoss]) -> Result<(), TrainError>,
     batch_loss: &mut dyn FnMut(&[usize], &mut ChaCha8Rng) -> candle_core::Result<BatchLoss>,
     eval_loss: &mut dyn FnMut(&[usize]) -> candle_core::Result<EvalLoss>,
 ) -> Result<Vec<EpochLoss>, TrainError> {
@@ -409,6 +437,7 @@ fn fit<N: Network>(
             holdout_kl: holdout_terms.map(|t| t.1),
             seconds: start.elapsed().as_secs_f64(),
         });
+        on_epoch(&losses)?;
         if cfg.plateau.is_some_and(|p| p.reached(&losses)) {
             break;
         }
@@ -439,9 +468,21 @@ fn record<N: Network>(
     cfg: &TrainConfig,
     losses: &[EpochLoss],
 ) {
-    model.meta.losses.extend_from_slice(losses);
-    model.meta.training.samples = samples;
-    model.meta.training.seed = cfg.seed;
+    model.meta = recorded(model, samples, cfg, losses);
+}
+
+/// The model's metadata with a run's losses and sample count recorded.
+fn recorded<N: Network>(
+    model: &Model<N>,
+    samples: usize,
+    cfg: &TrainConfig,
+    losses: &[EpochLoss],
+) -> ModelMeta {
+    let mut meta = model.meta.clone();
+    meta.losses.extend_from_slice(losses);
+    meta.training.samples = samples;
+    meta.training.seed = cfg.seed;
+    meta
 }
 
 fn check_labels(images: usize, labels: usize) -> Result<(), TrainError> {
@@ -507,7 +548,13 @@ mod tests {
             batch_size: 8,
             ..one_batch(3)
         };
-        let losses = train_vae(&mut model, &images, &cfg, &mut |_| {})?;
+        let losses = train_vae(
+            &mut model,
+            &images,
+            &cfg,
+            &mut |_| {},
+            &mut |_, _, _| Ok(()),
+        )?;
         assert!(losses[2].train < losses[0].train, "{losses:?}");
         assert!(losses.iter().all(|l| l.recon.is_some() && l.kl.is_some()));
         // No holdout, no held-out terms.
@@ -527,7 +574,14 @@ mod tests {
                 learning_rate: 0.0,
                 ..one_batch(1)
             };
-            Ok(train_vae(&mut model, &images, &cfg, &mut |_| {})?.remove(0))
+            Ok(train_vae(
+                &mut model,
+                &images,
+                &cfg,
+                &mut |_| {},
+                &mut |_, _, _| Ok(()),
+            )?
+            .remove(0))
         };
         // Three held-out images: chunks of 2 + 1 against one chunk.
         let (chunked, whole) = (held_out(2)?, held_out(16)?);

@@ -311,11 +311,18 @@ impl<N: Network> Model<N> {
     /// this build's rivernav version); returns the SHA-256 of the weights file, also kept in
     /// `sha256`.
     pub fn save(&mut self, path: impl AsRef<Path>) -> Result<String, WeightsError> {
-        let path = path.as_ref();
+        let sha = self.write(path.as_ref(), &self.meta)?;
+        self.sha256 = Some(sha.clone());
+        Ok(sha)
+    }
+
+    /// Writes the weights with `meta` instead of the model's own (a checkpoint during
+    /// training, whose losses so far are not yet recorded); returns the file's SHA-256.
+    pub fn write(&self, path: &Path, meta: &ModelMeta) -> Result<String, WeightsError> {
         let meta = ModelMeta {
             input_normalisation: N::input_normalisation(&self.config),
             rivernav_version: crate::VERSION.to_string(),
-            ..self.meta.clone()
+            ..meta.clone()
         };
         let json = serde_json::to_string_pretty(&SidecarOut {
             architecture: N::ARCHITECTURE,
@@ -336,9 +343,7 @@ impl<N: Network> Model<N> {
                     source,
                 })
         })?;
-        let sha = sha256_file(path)?;
-        self.sha256 = Some(sha.clone());
-        Ok(sha)
+        Ok(sha256_file(path)?)
     }
 }
 
