@@ -68,9 +68,11 @@ fn weights(out: &Path, k: u32) -> Vec<u8> {
 fn dagger_aggregates_every_takeover_and_retrains_on_the_whole_aggregate() {
     let encoder = assets_dir().unwrap().join("vae.safetensors");
     let mut camera = small_camera();
-    // Beginner pilot 1 on the two hard maps: its first policy needs help.
+    // Beginner pilot 1 on the two hard maps, 35 s each, past map5's bends: its first
+    // policies need help (with the shipped encoder: takeovers in iterations 1 and 2, none
+    // in 3, so both the retraining and the kept policy are checked).
     let dir = tempfile::tempdir().unwrap();
-    let mut cfg = config(1, &["map5", "map6"], 250, 3);
+    let mut cfg = config(1, &["map5", "map6"], 350, 3);
     cfg.pilot = PilotProfile::named("1").unwrap();
     let reports = run(
         &cfg,

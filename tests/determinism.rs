@@ -33,9 +33,10 @@ fn trajectory_of(mut cmd: Command, args: &[&str], threads: Option<usize>) -> Str
 
 /// The expert flying map5 alone, seed 3 (1,247 steps).
 const EXPERT_MAP5_SEED3: &str = "15d6935283cbf1c2c2ff50b64690adc04f17ffc089566723bfb425bd0b7277ec";
-/// vae flying map5, seed 3 (1,273 steps), on AVX-512 with Mesa 25.0.7's lavapipe.
+/// vae flying map5, seed 3 (297 steps, to its failure at 59 m), on AVX-512 with Mesa
+/// 25.0.7's lavapipe.
 const VAE_MAP5_SEED3_AVX512_MESA25: &str =
-    "c177608b513538ca044e97fd0cf9989793e9aae1f10382a8f20e1d1dac42c013";
+    "7cda884efaeb6c6456ddfd737552655344a2cad47d81c01c234192618428a65a";
 
 #[test]
 fn a_flight_is_the_same_on_one_two_and_four_threads() {

@@ -2,9 +2,9 @@
 //! demonstrations and the β-VAE on frames from random poses (`dagger::clone_expert`,
 //! `dagger::train_vae_on_views`), with progress bars.
 //!
-//! The shipped weights in `assets/` are made by one command with the defaults, in the
-//! release build: `rivernav train assets` (the β-VAE on 51,000 frames until its held-out
-//! curves level off, then the ResNet-8, the head on the new encoder, and the ridge).
+//! The shipped weights in `assets/` are made by one command: `rivernav train assets` (the
+//! β-VAE on 51,000 frames until its held-out curves level off, then the ResNet-8, the head
+//! on the new encoder, and the ridge); docs/vae-training says how the shipped set was run.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
