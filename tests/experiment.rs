@@ -100,6 +100,7 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
         "fig17_height.csv",
         "fig18_teach_repeat.csv",
         "map_similarity.csv",
+        "time_split.csv",
     ] {
         let p = report.join(f);
         assert!(
@@ -125,6 +126,7 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
         "Map similarity",
         "The pilots (Table 2)",
         "Hedges' g",
+        "Where the time went",
     ] {
         assert!(md.contains(claim), "REPORT.md does not address {claim}");
     }
@@ -247,6 +249,19 @@ fn several_study_seeds_give_one_report_each_and_the_claims_stability() {
         "{md}"
     );
     assert_eq!(md.matches(" of 2 |").count(), 13, "{md}");
+    // Where every unit of both seeds spent its time, each part within its wall time.
+    assert!(md.contains("## Where the time went"), "{md}");
+    let csv = std::fs::read_to_string(out.join("report/time_split.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 11, "{csv}");
+    for row in csv.lines().skip(1) {
+        let cells: Vec<f64> = row.split(',').skip(2).map(|c| c.parse().unwrap()).collect();
+        assert!(cells[0] > 0.0, "{row}");
+        assert!(
+            (cells[1..].iter().sum::<f64>() - cells[0]).abs() < 0.5,
+            "{row}"
+        );
+    }
+    assert!(csv.contains("seed2/pilot1,"), "{csv}");
     // The seeds are independent: pilot 1 is another person under seed 2.
     let pilot = |seed: &str| -> serde_json::Value {
         serde_json::from_slice(

@@ -10,6 +10,7 @@ mod report;
 mod scale;
 mod shard;
 mod test_flights;
+mod timing;
 mod units;
 
 pub use claims::{ALPHA, Claim, Grade, Outcome, Part, RULE};
@@ -22,6 +23,7 @@ pub use report::{ReportError, write_report};
 pub use scale::{Guest, Scale, split_unit};
 pub use shard::{Shard, ShardError, shard_from_env};
 pub use test_flights::TestFlights;
+pub use timing::{Timing, UnitSplit};
 pub use units::{
     GuestResult, IterationResult, PilotResult, SimilarityResult, TeachRepeatResult, UnitContext,
     UnitResult, group_controller, run_unit,
@@ -189,6 +191,7 @@ pub fn run_study(
                 encoder,
                 camera,
                 on_step: &mut on_step,
+                split: UnitSplit::default(),
             };
             let result = run_unit(name, &mut cx).map_err(|source| StudyError::Unit {
                 unit: name.to_string(),
@@ -199,6 +202,7 @@ pub fn run_study(
                 &Timing {
                     wall_s: started.elapsed().as_secs_f64(),
                     cpu: Some(Cpu::here()),
+                    split: Some(cx.split),
                 },
             )?;
             write_json(&path, &result)?;
@@ -214,21 +218,11 @@ pub fn run_study(
         }
         if mine.len() == all.len() {
             let results = read_results(out, &all)?;
-            return Ok(Some(write_report(scale, &results, out)?));
+            let timings = read_timings(out, &all);
+            return Ok(Some(write_report(scale, &results, &timings, out)?));
         }
         Ok(None)
     })
-}
-
-/// A unit's wall time and the CPU it ran on (`units/NAME/timing.json`, apart from its
-/// results, which must not depend on either).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Timing {
-    /// Wall time, s.
-    pub wall_s: f64,
-    /// The CPU (none in studies written before it was kept).
-    #[serde(default)]
-    pub cpu: Option<Cpu>,
 }
 
 /// What `merge` wrote.
@@ -317,8 +311,9 @@ pub fn merge(shards: &[PathBuf], out: &Path) -> Result<Merged, StudyError> {
         .collect();
     write_json(&out.join("cpus.json"), &listed)?;
     let results = read_results(out, &all)?;
+    let timings = read_timings(out, &all);
     Ok(Merged {
-        report: write_report(&scale, &results, out)?,
+        report: write_report(&scale, &results, &timings, out)?,
         cpus,
     })
 }
@@ -327,6 +322,18 @@ fn read_results(out: &Path, units: &[String]) -> Result<BTreeMap<String, UnitRes
     units
         .iter()
         .map(|u| Ok((u.clone(), read_json(&result_path(out, u))?)))
+        .collect()
+}
+
+/// The units' timings where they kept one (a missing or unreadable `timing.json` only
+/// leaves that unit out of the report's time table).
+fn read_timings(out: &Path, units: &[String]) -> BTreeMap<String, Timing> {
+    units
+        .iter()
+        .filter_map(|u| {
+            let path = result_path(out, u).with_file_name("timing.json");
+            Some((u.clone(), read_json(&path).ok()?))
+        })
         .collect()
 }
 

@@ -2,12 +2,14 @@
 //! alone from the test map's start, random starts watched by a pilot, the three lights and
 //! the heights, and a training map; the same for a group's controller and a user's.
 
+use std::time::Instant;
+
 use serde::{Deserialize, Serialize};
 
 use super::Scale;
 use super::scale::seeded;
 use crate::camera::Camera;
-use crate::dagger::DaggerError;
+use crate::dagger::{DaggerError, TimedCamera};
 use crate::episode::{EpisodeConfig, Event, FlightMetrics, OnFailure, Start};
 use crate::flight::FlightParams;
 use crate::pilot::{Pilot, PilotProfile};
@@ -192,6 +194,9 @@ pub(super) struct Tester<'a> {
     record_dir: Option<std::path::PathBuf>,
     on_step: &'a mut (dyn FnMut() + Send),
     processing: Vec<f32>,
+    /// Seconds spent in flights so far, and of them rendering.
+    pub(super) flying_s: f64,
+    pub(super) render_s: f64,
 }
 
 impl<'a> Tester<'a> {
@@ -207,6 +212,8 @@ impl<'a> Tester<'a> {
             record_dir,
             on_step,
             processing: Vec::new(),
+            flying_s: 0.0,
+            render_s: 0.0,
         }
     }
 
@@ -261,9 +268,14 @@ impl<'a> Tester<'a> {
             on_step();
             Ok(())
         });
+        let started = Instant::now();
+        let mut camera = TimedCamera {
+            camera: &mut *self.camera,
+            seconds: 0.0,
+        };
         let mut run = FlightRun::new(world, map, config)
             .agent(agent)
-            .sensor(&mut *self.camera)
+            .sensor(&mut camera)
             .hook(&mut keep);
         if let Some(p) = pilot {
             run = run.pilot(p);
@@ -271,7 +283,10 @@ impl<'a> Tester<'a> {
         if let Some(r) = recording {
             run = run.record(r);
         }
-        let flown = run.run()?;
+        let flown = run.run();
+        self.render_s += camera.seconds;
+        self.flying_s += started.elapsed().as_secs_f64();
+        let flown = flown?;
         Ok(TestFlight {
             metrics: flown.metrics,
             commands,

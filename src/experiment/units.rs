@@ -14,6 +14,7 @@ use super::pictures::{Picture, overlay};
 use super::scale::seeded;
 use super::scale::split_unit;
 use super::test_flights::{TEACH_MAP, TestFlights, Tester, fly_tests};
+use super::timing::UnitSplit;
 use crate::camera::Camera;
 use crate::dagger::{
     self, DaggerConfig, DaggerError, DataSample, Learner, Mode, RunOptions, Starts, TrainingBudget,
@@ -182,6 +183,8 @@ pub struct UnitContext<'a> {
     pub camera: &'a mut Camera,
     /// Called after each control step flown.
     pub on_step: &'a mut (dyn FnMut() + Send),
+    /// Where the unit's time went, filled in as it runs.
+    pub split: UnitSplit,
 }
 
 /// Runs unit `name` (`UNIT` or `seedS/UNIT`).
@@ -257,6 +260,9 @@ fn pilot_unit(
             }
         },
     )?;
+    for r in &reports {
+        cx.split.dagger.add(&r.timings);
+    }
     let difficulty = |map: &str| resolve(map).map(|s| format!("{:?}", s.difficulty).to_lowercase());
     let iterations = reports
         .iter()
@@ -287,6 +293,7 @@ fn pilot_unit(
         cx.on_step,
     );
     let tests = fly_tests(scale, study_seed, &agent, &profile, &mut tester)?;
+    (cx.split.tests_s, cx.split.tests_render_s) = (tester.flying_s, tester.render_s);
     let first_vae = scale
         .pilots()
         .into_iter()
@@ -300,6 +307,7 @@ fn pilot_unit(
             // Only Fig. 20's pilot needs the test map here (the test flights build their own).
             &World::generate(&resolve(&scale.test_map)?),
             tester.camera,
+            &mut cx.split.other_training_s,
         )?),
         false => None,
     };
@@ -336,6 +344,7 @@ fn guest_unit(
         cx.on_step,
     );
     let tests = fly_tests(scale, study_seed, &agent, &watcher, &mut tester)?;
+    (cx.split.tests_s, cx.split.tests_render_s) = (tester.flying_s, tester.render_s);
     Ok(GuestResult {
         controller: spec.id(),
         spec: spec.clone(),
@@ -346,7 +355,7 @@ fn guest_unit(
 
 /// Fig. 20: trains a ResNet-8 on the aggregate that `config`'s run (a VAE pilot's, in
 /// `dagger_dir`) ended with, with the same budget, and shows where each network looks at
-/// three places of the test map.
+/// three places of the test map; adds the seconds its training took to `training_s`.
 fn attention_pair(
     config: &DaggerConfig,
     dagger_dir: &Path,
@@ -354,6 +363,7 @@ fn attention_pair(
     vae_weights: &Path,
     test: &World,
     camera: &mut Camera,
+    training_s: &mut f64,
 ) -> Result<AttentionPair, DaggerError> {
     let aggregate: Vec<Vec<DataSample>> =
         read_all(&dataset_dir(dagger_dir), config.iterations, &config.maps)?
@@ -364,18 +374,20 @@ fn attention_pair(
     let e2e_dir = dagger_dir.join("fig20-e2e");
     let e2e_weights = e2e.weights_in(&e2e_dir);
     if !e2e_weights.exists() {
-        e2e.train(
-            &aggregate,
-            None,
-            &e2e_weights,
-            &config.budget,
-            config.seed,
-            format!(
-                "Fig. 20: a ResNet-8 trained on {}'s VAE aggregate",
-                config.pilot.name
-            ),
-            &mut |_| {},
-        )?;
+        *training_s += e2e
+            .train(
+                &aggregate,
+                None,
+                &e2e_weights,
+                &config.budget,
+                config.seed,
+                format!(
+                    "Fig. 20: a ResNet-8 trained on {}'s VAE aggregate",
+                    config.pilot.name
+                ),
+                &mut |_| {},
+            )?
+            .seconds;
     }
     let vae = Learner::new(ControllerKind::Vae, encoder, None)?;
     let mut nets = [
@@ -466,6 +478,7 @@ fn teach_repeat_unit(
         None,
         "repeat-test-map",
     )?;
+    (cx.split.tests_s, cx.split.tests_render_s) = (tester.flying_s, tester.render_s);
     let positions = &on_taught.positions;
     let error = |p: &[f32; 3]| {
         path.iter()

@@ -1,6 +1,6 @@
-//! The study's report, a pure function of the units' results: every number as JSON and
-//! CSV, each figure as PNG, and `REPORT.md`, which sets each of the paper's claims beside
-//! what was measured here and says whether they agree.
+//! The study's report, a pure function of the units' results and timings: every number as
+//! JSON and CSV, each figure as PNG, and `REPORT.md`, which sets each of the paper's claims
+//! beside what was measured here and says whether they agree, and where the time went.
 
 mod csv;
 mod figures;
@@ -23,6 +23,7 @@ use super::Scale;
 use super::claims::Claim;
 use super::plot::PlotError;
 use super::scale::split_unit;
+use super::timing::{Timing, split_csv, split_markdown};
 use super::units::{GuestResult, PilotResult, UnitResult};
 use crate::files::write_atomically;
 use crate::policy::ControllerKind;
@@ -50,24 +51,33 @@ const VAE: &str = ControllerKind::Vae.name();
 /// Writes the report for `results` into `out` (`REPORT.md`; the figures, JSON and CSV
 /// files and every unit's result in `report/`); with several study seeds, one report per
 /// seed in `out/seed-S/` and, in `out/REPORT.md`, each claim's stability across them.
+/// Each report ends with where its units' time went (`timings`, `report/time_split.csv`).
 /// Returns the path of `out/REPORT.md`.
 pub fn write_report(
     scale: &Scale,
     results: &BTreeMap<String, UnitResult>,
+    timings: &BTreeMap<String, Timing>,
     out: &Path,
 ) -> Result<PathBuf, ReportError> {
     if scale.study_seeds <= 1 {
-        return Ok(write_seed_report(scale, 1, results, out)?.0);
+        return Ok(write_seed_report(scale, 1, results, timings, out)?.0);
     }
     let mut per_seed = Vec::new();
     for seed in 1..=scale.study_seeds {
+        let of_seed = |u: &&String| split_unit(u).0 == seed;
+        let unprefixed = |u: &String| split_unit(u).1.to_string();
         let mine: BTreeMap<String, UnitResult> = results
             .iter()
-            .filter(|(u, _)| split_unit(u).0 == seed)
-            .map(|(u, r)| (split_unit(u).1.to_string(), r.clone()))
+            .filter(|(u, _)| of_seed(u))
+            .map(|(u, r)| (unprefixed(u), r.clone()))
+            .collect();
+        let my_timings: BTreeMap<String, Timing> = timings
+            .iter()
+            .filter(|(u, _)| of_seed(u))
+            .map(|(u, t)| (unprefixed(u), t.clone()))
             .collect();
         let dir = out.join(format!("seed-{seed}"));
-        let (_, claims) = write_seed_report(scale, seed, &mine, &dir)?;
+        let (_, claims) = write_seed_report(scale, seed, &mine, &my_timings, &dir)?;
         per_seed.push((seed, claims));
     }
     let dir = out.join("report");
@@ -76,11 +86,9 @@ pub fn write_report(
         "claims_by_seed.json",
         &serde_json::to_vec_pretty(&per_seed).expect("claims serialise"),
     )?;
-    write(
-        out,
-        "REPORT.md",
-        stability_markdown(scale, &per_seed).as_bytes(),
-    )
+    write(&dir, "time_split.csv", split_csv(timings).as_bytes())?;
+    let md = stability_markdown(scale, &per_seed) + &split_markdown(timings, scale.study_seeds);
+    write(out, "REPORT.md", md.as_bytes())
 }
 
 /// One study seed's report in `out`; returns its path and its claims.
@@ -88,6 +96,7 @@ fn write_seed_report(
     scale: &Scale,
     study_seed: u32,
     results: &BTreeMap<String, UnitResult>,
+    timings: &BTreeMap<String, Timing>,
     out: &Path,
 ) -> Result<(PathBuf, Vec<Claim>), ReportError> {
     let dir = &out.join("report");
@@ -142,7 +151,8 @@ fn write_seed_report(
     }
     write_csvs(dir, &n)?;
     draw(dir, &n, &pilots)?;
-    let md = markdown(&n) + &guests_markdown(scale, &n.guests);
+    write(dir, "time_split.csv", split_csv(timings).as_bytes())?;
+    let md = markdown(&n) + &guests_markdown(scale, &n.guests) + &split_markdown(timings, 1);
     Ok((write(out, "REPORT.md", md.as_bytes())?, n.claims))
 }
 
