@@ -20,13 +20,13 @@ pub use plot::{
     histograms, line_panels, picture_grid, trajectories,
 };
 pub use report::{ReportError, write_report};
-pub use scale::{Guest, Scale, split_unit};
+pub use scale::{Guest, Scale, group_controller, split_unit};
 pub use shard::{Shard, ShardError, shard_from_env};
 pub use test_flights::TestFlights;
 pub use timing::{Timing, UnitSplit};
 pub use units::{
     GuestResult, IterationResult, PilotResult, SimilarityResult, TeachRepeatResult, UnitContext,
-    UnitResult, group_controller, run_unit,
+    UnitResult, run_unit,
 };
 
 use std::collections::BTreeMap;

@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::files::{FileError, sha256_file};
-use crate::policy::ControllerSpec;
+use crate::pilot::PilotProfile;
+use crate::policy::{ControllerKind, ControllerSpec};
 use crate::world::TRAINING_MAPS;
 
 /// A controller of the user's that the study puts through its test flights beside the
@@ -219,6 +220,15 @@ pub fn split_unit(name: &str) -> (u32, &str) {
         .and_then(|rest| rest.split_once('/'))
         .and_then(|(s, unit)| Some((s.parse().ok()?, unit)))
         .unwrap_or((1, name))
+}
+
+/// The controller that Table 2's group of `pilot` (groups 1–3) trains.
+pub fn group_controller(pilot: u32) -> ControllerKind {
+    match PilotProfile::group_of(pilot) {
+        Some(1) => ControllerKind::Ridge,
+        Some(2) => ControllerKind::E2e,
+        _ => ControllerKind::Vae,
+    }
 }
 
 #[cfg(test)]

@@ -8,8 +8,7 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use super::scale::split_unit;
-use super::units::group_controller;
+use super::scale::{group_controller, split_unit};
 use crate::cpu::Cpu;
 use crate::dagger::Timings;
 

@@ -11,8 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Scale;
 use super::pictures::{Picture, overlay};
-use super::scale::seeded;
-use super::scale::split_unit;
+use super::scale::{group_controller, seeded, split_unit};
 use super::test_flights::{TEACH_MAP, TestFlights, Tester, fly_tests};
 use super::timing::UnitSplit;
 use crate::camera::Camera;
@@ -158,15 +157,6 @@ pub enum UnitResult {
     Similarity(SimilarityResult),
     /// A user's controller through the test flights.
     Guest(Box<GuestResult>),
-}
-
-/// The controller group `g` (1–3) of Table 2 trained.
-pub fn group_controller(pilot: u32) -> ControllerKind {
-    match PilotProfile::group_of(pilot) {
-        Some(1) => ControllerKind::Ridge,
-        Some(2) => ControllerKind::E2e,
-        _ => ControllerKind::Vae,
-    }
 }
 
 /// What a unit needs from the study.
