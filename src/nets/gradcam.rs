@@ -65,10 +65,11 @@ pub fn vae_grad_cam(
 /// Grad-CAM on networks that have learnt to respond to a red blob.
 #[cfg(test)]
 mod blob_tests {
-    use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+    use candle_nn::{Optimizer, ParamsAdamW};
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    use super::super::adamw::AdamW;
     use super::*;
     use crate::nets::mlp_head::MlpHeadConfig;
     use crate::nets::net_input::testing::blob_image;

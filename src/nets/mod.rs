@@ -4,6 +4,7 @@
 //! hand-written input gradients (`packed`), class activation maps (`cam`) and the candle
 //! Grad-CAM reference (`gradcam`), weight files (`weights`, `ridge_file`) and training.
 
+mod adamw;
 mod bce;
 mod cam;
 mod conv_ops;

@@ -1,19 +1,21 @@
 //! Training the networks of the paper's sections 3.2.2 and 3.2.3, in the manner of candle's
-//! `mnist-training`: AdamW over the model's `VarMap`, `backward_step` per minibatch. A seeded
-//! split holds some images out, a seeded shuffle orders each epoch, and dropout masks and
-//! the β-VAE's noise come from the same seeded RNG, so a run repeats exactly. Training starts
+//! `mnist-training`: AdamW over the model's `VarMap` (candle-nn's update, fused: `adamw`),
+//! `backward_step` per minibatch. A seeded split holds some images out, a seeded shuffle
+//! orders each epoch, and dropout masks and the β-VAE's noise come from the same seeded
+//! RNG, so a run repeats exactly. Training starts
 //! from whatever the model holds, so a loaded model is fine-tuned (DAgger retrains each
 //! iteration); losses are appended to `model.meta.losses`.
 
 use std::time::Instant;
 
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use candle_nn::{Optimizer, ParamsAdamW};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::adamw::AdamW;
 use super::mlp_head::MlpHead;
 use super::net_input;
 use super::resnet8::ResNet8;
