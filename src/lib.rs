@@ -23,6 +23,7 @@ pub mod files;
 pub mod flight;
 pub mod inspect;
 pub mod mcap;
+pub mod memory;
 pub mod nets;
 pub mod observation;
 pub mod pilot;

@@ -7,6 +7,7 @@ use clap::Parser;
 fn main() -> std::process::ExitCode {
     // SAFETY: the first statement of `main`; no other thread exists yet.
     unsafe { rivernav::camera::prefer_more_lavapipe_threads() };
+    rivernav::memory::keep_freed_memory();
     let args = cli::Args::parse();
     match cli::run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 /// The library's modules, top layer first; modules on one line are one layer.
 const LAYERS: &[&[&str]] = &[
     &[
-        "flight", "world", "files", "seed", "threads", "errors", "cpu",
+        "flight", "world", "files", "seed", "threads", "errors", "cpu", "memory",
     ],
     &["failure", "pilot"],
     &["observation"],
