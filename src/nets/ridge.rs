@@ -296,11 +296,7 @@ impl NormalEquations {
         }
         let y_mean = y.mean();
         y.add_scalar_mut(-y_mean);
-        let gram = if z.nrows() >= z.ncols() {
-            z.tr_mul(&z)
-        } else {
-            &z * z.transpose()
-        };
+        let gram = gram(&z);
         Self {
             z,
             y,
@@ -317,15 +313,126 @@ impl NormalEquations {
         for i in 0..a.nrows() {
             a[(i, i)] += n as f64 * f64::from(lambda);
         }
-        let chol = a.cholesky()?;
+        let l = cholesky(a)?;
+        let solve = |b: &DVector<f64>| {
+            let y = l.solve_lower_triangular(b)?;
+            l.tr_solve_lower_triangular(&y)
+        };
         let w = if n >= self.z.ncols() {
-            chol.solve(&self.z.tr_mul(&self.y))
+            solve(&self.z.tr_mul(&self.y))?
         } else {
-            self.z.tr_mul(&chol.solve(&self.y))
+            self.z.tr_mul(&solve(&self.y)?)
         };
         let b = self.y_mean - w.dot(&self.z_mean);
         Some((w, b))
     }
+}
+
+/// `dst ← alpha·dst + beta·lhs·rhs` on `gemm`'s threads (rayon's current pool); each
+/// operand is `(data, row stride, column stride)`, `dst` is column-major with `ld` rows.
+#[allow(clippy::too_many_arguments)]
+fn product(
+    (m, n, k): (usize, usize, usize),
+    dst: &mut [f64],
+    ld: usize,
+    alpha: f64,
+    beta: f64,
+    lhs: (&[f64], usize, usize),
+    rhs: (&[f64], usize, usize),
+) {
+    let extent = |(d, rs, cs): (&[f64], usize, usize), r: usize, c: usize| {
+        r == 0 || c == 0 || (r - 1) * rs + (c - 1) * cs < d.len()
+    };
+    assert!(
+        extent((dst, 1, ld), m, n) && extent(lhs, m, k) && extent(rhs, k, n),
+        "ridge: product operands smaller than {m}×{k} · {k}×{n}"
+    );
+    // SAFETY: the assert keeps every strided access in bounds, and `dst` is a unique
+    // borrow, so it aliases neither operand.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            ld as isize,
+            1,
+            alpha != 0.0,
+            lhs.0.as_ptr(),
+            lhs.2 as isize,
+            lhs.1 as isize,
+            rhs.0.as_ptr(),
+            rhs.2 as isize,
+            rhs.1 as isize,
+            alpha,
+            beta,
+            false,
+            false,
+            false,
+            gemm::Parallelism::Rayon(0),
+        );
+    }
+}
+
+/// `ZᵀZ` when `z` has at least as many rows as columns, else `ZZᵀ`.
+fn gram(z: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, p) = z.shape();
+    let d = z.as_slice();
+    if n >= p {
+        let mut g = DMatrix::zeros(p, p);
+        product(
+            (p, p, n),
+            g.as_mut_slice(),
+            p,
+            0.0,
+            1.0,
+            (d, n, 1),
+            (d, 1, n),
+        );
+        g
+    } else {
+        let mut g = DMatrix::zeros(n, n);
+        product(
+            (n, n, p),
+            g.as_mut_slice(),
+            n,
+            0.0,
+            1.0,
+            (d, 1, n),
+            (d, n, 1),
+        );
+        g
+    }
+}
+
+/// Columns per block of `cholesky`.
+const BLOCK: usize = 128;
+
+/// The lower Cholesky factor of the symmetric positive definite `a` (its upper part zeroed),
+/// blocked so that most of the work is one `gemm` update per block: nalgebra's own
+/// factorisation works column by column and took most of a ridge fit's time on the
+/// 2,736-feature Gram matrix. `None` when `a` is not positive definite.
+fn cholesky(mut a: DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    for k in (0..n).step_by(BLOCK) {
+        let b = BLOCK.min(n - k);
+        let l11 = a.view((k, k), (b, b)).clone_owned().cholesky()?.unpack();
+        a.view_mut((k, k), (b, b)).copy_from(&l11);
+        let m = n - k - b;
+        if m == 0 {
+            break;
+        }
+        // The panel below it: A21 ← A21 · L11⁻ᵀ, then the rest: A22 ← A22 − A21 · A21ᵀ.
+        let panel = l11
+            .solve_lower_triangular(&a.view((k + b, k), (m, b)).transpose())?
+            .transpose();
+        a.view_mut((k + b, k), (m, b)).copy_from(&panel);
+        let rest = &mut a.as_mut_slice()[(k + b) * n + k + b..];
+        let x = panel.as_slice();
+        product((m, m, b), rest, n, 1.0, -1.0, (x, 1, m), (x, m, 1));
+    }
+    a.fill_upper_triangle(0.0, 1);
+    Some(a)
 }
 
 #[cfg(test)]
@@ -396,6 +503,34 @@ mod tests {
                 "n {n}, p {p}: clean λ {clean}, noisy λ {noisy}"
             );
         }
+    }
+
+    #[test]
+    fn the_blocked_factorisation_and_the_gram_matrices_equal_nalgebras() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for (n, p) in [(300, 290), (40, 300)] {
+            let z = DMatrix::from_fn(n, p, |_, _| f64::from(normal(&mut rng)));
+            let g = gram(&z);
+            let reference = if n >= p {
+                z.tr_mul(&z)
+            } else {
+                &z * z.transpose()
+            };
+            assert!(
+                (&g - &reference).amax() < 1e-9 * reference.amax(),
+                "{n}×{p}"
+            );
+        }
+        let z = DMatrix::from_fn(400, BLOCK * 2 + 37, |_, _| f64::from(normal(&mut rng)));
+        let mut a = gram(&z);
+        a.fill_diagonal(400.0 * 1e-3 + a[(0, 0)]);
+        let ours = cholesky(a.clone()).unwrap();
+        let theirs = a.clone().cholesky().unwrap().unpack();
+        assert!((&ours - &theirs).amax() < 1e-9 * theirs.amax());
+        assert!(
+            cholesky(-a).is_none(),
+            "a negative definite matrix has no factor"
+        );
     }
 
     #[test]
