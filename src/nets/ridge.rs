@@ -378,31 +378,22 @@ fn product(
 fn gram(z: &DMatrix<f64>) -> DMatrix<f64> {
     let (n, p) = z.shape();
     let d = z.as_slice();
-    if n >= p {
-        let mut g = DMatrix::zeros(p, p);
-        product(
-            (p, p, n),
-            g.as_mut_slice(),
-            p,
-            0.0,
-            1.0,
-            (d, n, 1),
-            (d, 1, n),
-        );
-        g
-    } else {
-        let mut g = DMatrix::zeros(n, n);
-        product(
-            (n, n, p),
-            g.as_mut_slice(),
-            n,
-            0.0,
-            1.0,
-            (d, 1, n),
-            (d, n, 1),
-        );
-        g
-    }
+    // `z` is column-major: `Z` has row stride 1 and column stride n, `Zᵀ` the reverse.
+    let (side, inner, lhs, rhs) = match n >= p {
+        true => (p, n, (d, n, 1), (d, 1, n)),
+        false => (n, p, (d, 1, n), (d, n, 1)),
+    };
+    let mut g = DMatrix::zeros(side, side);
+    product(
+        (side, side, inner),
+        g.as_mut_slice(),
+        side,
+        0.0,
+        1.0,
+        lhs,
+        rhs,
+    );
+    g
 }
 
 /// Columns per block of `cholesky`.
