@@ -20,6 +20,8 @@ use candle_nn::{Conv2d, ConvTranspose2d, Module};
 use gemm::Parallelism;
 use rayon::prelude::*;
 
+use super::matmul::{View, ViewMut, product};
+
 /// Images per group whose weight gradients are summed on one thread.
 const GRAD_GROUP: usize = 8;
 
@@ -245,73 +247,25 @@ impl Plane {
     }
 }
 
-/// A row-major matrix view: its data and its row and column strides.
-#[derive(Clone, Copy)]
-struct View<'a> {
-    data: &'a [f32],
-    rs: isize,
-    cs: isize,
-}
-
-impl<'a> View<'a> {
-    /// `data` as an `_ × cols` row-major matrix.
-    fn rows(data: &'a [f32], cols: usize) -> Self {
-        Self {
-            data,
-            rs: cols as isize,
-            cs: 1,
-        }
-    }
-
-    /// `data`, an `_ × cols` row-major matrix, transposed.
-    fn transposed(data: &'a [f32], cols: usize) -> Self {
-        Self {
-            data,
-            rs: 1,
-            cs: cols as isize,
-        }
-    }
-
-    /// The largest index an `r × c` view reads, plus one.
-    fn extent(&self, r: usize, c: usize) -> usize {
-        (r.max(1) - 1) * self.rs as usize + (c.max(1) - 1) * self.cs as usize + 1
-    }
-}
-
-/// `dst (m × n, row-major) = lhs (m × k) · rhs (k × n)`, plus `dst` when `accumulate`, on
-/// the calling thread.
-fn matmul(m: usize, n: usize, k: usize, dst: &mut [f32], lhs: View, rhs: View, accumulate: bool) {
-    assert!(
-        dst.len() >= m * n
-            && lhs.data.len() >= lhs.extent(m, k)
-            && rhs.data.len() >= rhs.extent(k, n),
-        "conv_ops: matmul operands smaller than {m}×{k} · {k}×{n}"
+/// `dst ← dst·[accumulate] + lhs·rhs` into a row-major `dst` on the calling thread
+/// (the images are already spread over rayon's).
+fn matmul(
+    (m, n, k): (usize, usize, usize),
+    dst: &mut [f32],
+    lhs: View<f32>,
+    rhs: View<f32>,
+    accumulate: bool,
+) {
+    let dst = ViewMut::rows(dst, n);
+    product(
+        (m, n, k),
+        dst,
+        accumulate.then_some(1.0),
+        1.0,
+        lhs,
+        rhs,
+        Parallelism::None,
     );
-    // SAFETY: the assert keeps every access of the three strided views in bounds, and
-    // `dst` is a unique borrow, so it aliases neither operand.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            dst.as_mut_ptr(),
-            1,
-            n as isize,
-            accumulate,
-            lhs.data.as_ptr(),
-            lhs.cs,
-            lhs.rs,
-            rhs.data.as_ptr(),
-            rhs.cs,
-            rhs.rs,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            Parallelism::None,
-        );
-    }
 }
 
 /// The contiguous f32 data of a custom op's argument.
@@ -365,9 +319,7 @@ fn conv_forward(n: usize, p: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> 
                 }
                 if m == 1 {
                     matmul(
-                        o,
-                        pos,
-                        rows,
+                        (o, pos, rows),
                         yb,
                         View::rows(w, rows),
                         View::rows(col, pos),
@@ -377,9 +329,7 @@ fn conv_forward(n: usize, p: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> 
                 }
                 out.resize(o * ld, 0.0);
                 matmul(
-                    o,
-                    ld,
-                    rows,
+                    (o, ld, rows),
                     out,
                     View::rows(w, rows),
                     View::rows(col, ld),
@@ -417,7 +367,7 @@ fn conv_adjoint(n: usize, p: Plane, o: usize, y: &[f32], w: &[f32]) -> Vec<f32> 
                     View::rows(gathered, ld)
                 };
                 col.resize(rows * ld, 0.0);
-                matmul(rows, ld, o, col, View::transposed(w, rows), rhs, false);
+                matmul((rows, ld, o), col, View::transposed(w, rows), rhs, false);
                 for j in 0..m {
                     p.col2im(&col[j * pos..], ld, &mut xb[j * len..][..len], phases);
                 }
@@ -457,7 +407,13 @@ fn weight_grad(n: usize, p: Plane, o: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
                     gather(yb, m, o, pos, &mut gathered);
                     View::rows(&gathered, ld)
                 };
-                matmul(o, rows, ld, &mut dw, lhs, View::transposed(&col, ld), k > 0);
+                matmul(
+                    (o, rows, ld),
+                    &mut dw,
+                    lhs,
+                    View::transposed(&col, ld),
+                    k > 0,
+                );
             }
             dw
         })

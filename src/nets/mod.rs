@@ -9,6 +9,7 @@ mod bce;
 mod cam;
 mod conv_ops;
 mod gradcam;
+mod matmul;
 mod mlp_head;
 pub(crate) mod net_input;
 mod onnx;

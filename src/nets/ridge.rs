@@ -4,6 +4,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::matmul::{View, ViewMut, product};
+
 use crate::features::{FEATURES_PER_FRAME, FEATURES_PER_WINDOW, GRID_COLS, GRID_ROWS};
 
 /// Standard deviation below which a feature counts as constant and is left unscaled.
@@ -328,71 +330,21 @@ impl NormalEquations {
     }
 }
 
-/// `dst ← alpha·dst + beta·lhs·rhs` on `gemm`'s threads (rayon's current pool); each
-/// operand is `(data, row stride, column stride)`, `dst` is column-major with `ld` rows.
-#[allow(clippy::too_many_arguments)]
-fn product(
-    (m, n, k): (usize, usize, usize),
-    dst: &mut [f64],
-    ld: usize,
-    alpha: f64,
-    beta: f64,
-    lhs: (&[f64], usize, usize),
-    rhs: (&[f64], usize, usize),
-) {
-    let extent = |(d, rs, cs): (&[f64], usize, usize), r: usize, c: usize| {
-        r == 0 || c == 0 || (r - 1) * rs + (c - 1) * cs < d.len()
-    };
-    assert!(
-        extent((dst, 1, ld), m, n) && extent(lhs, m, k) && extent(rhs, k, n),
-        "ridge: product operands smaller than {m}×{k} · {k}×{n}"
-    );
-    // SAFETY: the assert keeps every strided access in bounds, and `dst` is a unique
-    // borrow, so it aliases neither operand.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            dst.as_mut_ptr(),
-            ld as isize,
-            1,
-            alpha != 0.0,
-            lhs.0.as_ptr(),
-            lhs.2 as isize,
-            lhs.1 as isize,
-            rhs.0.as_ptr(),
-            rhs.2 as isize,
-            rhs.1 as isize,
-            alpha,
-            beta,
-            false,
-            false,
-            false,
-            gemm::Parallelism::Rayon(0),
-        );
-    }
-}
+/// The ridge's products run on `gemm`'s threads in rayon's current pool.
+const THREADS: gemm::Parallelism = gemm::Parallelism::Rayon(0);
 
 /// `ZᵀZ` when `z` has at least as many rows as columns, else `ZZᵀ`.
 fn gram(z: &DMatrix<f64>) -> DMatrix<f64> {
     let (n, p) = z.shape();
     let d = z.as_slice();
-    // `z` is column-major: `Z` has row stride 1 and column stride n, `Zᵀ` the reverse.
+    // `z` is column-major with n rows, so its data read as row-major n columns is `Zᵀ`.
     let (side, inner, lhs, rhs) = match n >= p {
-        true => (p, n, (d, n, 1), (d, 1, n)),
-        false => (n, p, (d, 1, n), (d, n, 1)),
+        true => (p, n, View::rows(d, n), View::columns(d, n)),
+        false => (n, p, View::columns(d, n), View::rows(d, n)),
     };
     let mut g = DMatrix::zeros(side, side);
-    product(
-        (side, side, inner),
-        g.as_mut_slice(),
-        side,
-        0.0,
-        1.0,
-        lhs,
-        rhs,
-    );
+    let dst = ViewMut::columns(g.as_mut_slice(), side);
+    product((side, side, inner), dst, None, 1.0, lhs, rhs, THREADS);
     g
 }
 
@@ -420,7 +372,16 @@ fn cholesky(mut a: DMatrix<f64>) -> Option<DMatrix<f64>> {
         a.view_mut((k + b, k), (m, b)).copy_from(&panel);
         let rest = &mut a.as_mut_slice()[(k + b) * n + k + b..];
         let x = panel.as_slice();
-        product((m, m, b), rest, n, 1.0, -1.0, (x, 1, m), (x, m, 1));
+        let (l, lt) = (View::columns(x, m), View::rows(x, m));
+        product(
+            (m, m, b),
+            ViewMut::columns(rest, n),
+            Some(1.0),
+            -1.0,
+            l,
+            lt,
+            THREADS,
+        );
     }
     a.fill_upper_triangle(0.0, 1);
     Some(a)
