@@ -177,6 +177,21 @@ pub struct UnitContext<'a> {
     pub split: UnitSplit,
 }
 
+impl UnitContext<'_> {
+    /// Runs `fly` with a tester on the unit's camera (keeping recordings in `recordings/`
+    /// when asked) and books its seconds as the unit's test flights.
+    fn test_flights<R>(
+        &mut self,
+        fly: impl FnOnce(&mut Tester<'_>) -> Result<R, DaggerError>,
+    ) -> Result<R, DaggerError> {
+        let record_dir = self.record.then(|| self.dir.join("recordings"));
+        let mut tester = Tester::new(self.camera, record_dir, self.on_step);
+        let flown = fly(&mut tester);
+        (self.split.tests_s, self.split.tests_render_s) = (tester.flying_s, tester.render_s);
+        flown
+    }
+}
+
 /// Runs unit `name` (`UNIT` or `seedS/UNIT`).
 pub fn run_unit(name: &str, cx: &mut UnitContext<'_>) -> Result<UnitResult, DaggerError> {
     let (study_seed, name) = split_unit(name);
@@ -277,13 +292,7 @@ fn pilot_unit(
         Ok(learner.controller(&weights)?.controller)
     };
     let encoder = cx.encoder;
-    let mut tester = Tester::new(
-        cx.camera,
-        cx.record.then(|| cx.dir.join("recordings")),
-        cx.on_step,
-    );
-    let tests = fly_tests(scale, study_seed, &agent, &profile, &mut tester)?;
-    (cx.split.tests_s, cx.split.tests_render_s) = (tester.flying_s, tester.render_s);
+    let tests = cx.test_flights(|t| fly_tests(scale, study_seed, &agent, &profile, t))?;
     let first_vae = scale
         .pilots()
         .into_iter()
@@ -296,7 +305,7 @@ fn pilot_unit(
             &weights,
             // Only Fig. 20's pilot needs the test map here (the test flights build their own).
             &World::generate(&resolve(&scale.test_map)?),
-            tester.camera,
+            cx.camera,
             &mut cx.split.other_training_s,
         )?),
         false => None,
@@ -328,13 +337,7 @@ fn guest_unit(
     };
     let watcher = PilotProfile::expert();
     let scale = cx.scale;
-    let mut tester = Tester::new(
-        cx.camera,
-        cx.record.then(|| cx.dir.join("recordings")),
-        cx.on_step,
-    );
-    let tests = fly_tests(scale, study_seed, &agent, &watcher, &mut tester)?;
-    (cx.split.tests_s, cx.split.tests_render_s) = (tester.flying_s, tester.render_s);
+    let tests = cx.test_flights(|t| fly_tests(scale, study_seed, &agent, &watcher, t))?;
     Ok(GuestResult {
         controller: spec.id(),
         spec: spec.clone(),
@@ -446,29 +449,26 @@ fn teach_repeat_unit(
     )?;
     let keyframes = route.keyframes.len();
     let path: Vec<[f32; 3]> = route.keyframes.iter().map(|k| k.position).collect();
-    let mut tester = Tester::new(
-        cx.camera,
-        cx.record.then(|| cx.dir.join("recordings")),
-        cx.on_step,
-    );
     let repeater = || Box::new(TeachRepeat::new(route.clone()));
-    let on_taught = tester.fly(
-        &taught,
-        TEACH_MAP,
-        config(1, &taught),
-        repeater(),
-        None,
-        "repeat-training-map",
-    )?;
-    let on_test = tester.fly(
-        &test,
-        &scale.test_map,
-        config(1, &test),
-        repeater(),
-        None,
-        "repeat-test-map",
-    )?;
-    (cx.split.tests_s, cx.split.tests_render_s) = (tester.flying_s, tester.render_s);
+    let (on_taught, on_test) = cx.test_flights(|tester| {
+        let on_taught = tester.fly(
+            &taught,
+            TEACH_MAP,
+            config(1, &taught),
+            repeater(),
+            None,
+            "repeat-training-map",
+        )?;
+        let on_test = tester.fly(
+            &test,
+            &scale.test_map,
+            config(1, &test),
+            repeater(),
+            None,
+            "repeat-test-map",
+        )?;
+        Ok((on_taught, on_test))
+    })?;
     let positions = &on_taught.positions;
     let error = |p: &[f32; 3]| {
         path.iter()
