@@ -13,6 +13,18 @@ pub fn on_one_rayon_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     }
 }
 
+/// Runs `f` on a rayon pool of its own as large as the global one would be (one thread per
+/// core, or `RAYON_NUM_THREADS`): work that has the CPU to itself, such as a training
+/// between DAgger's flights, inside `on_one_rayon_thread` would otherwise get one core.
+/// The pool's threads end with it, so none is left spinning beside the renderer after.
+pub fn on_every_core<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(f),
+        // No thread could be started: run here, only slower.
+        Err(_) => f(),
+    }
+}
+
 /// Lowers the calling thread's scheduling priority to `nice` (threads it starts later
 /// inherit it), so that it takes the CPU that the renderer and the control loop leave idle
 /// instead of slowing them. Best effort: nothing happens where the call is unavailable or
@@ -26,4 +38,21 @@ pub fn lower_this_threads_priority(nice: i32) {
     }
     #[cfg(not(target_os = "linux"))]
     let _ = nice;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_core_escapes_the_one_thread_pool() {
+        let global = rayon::current_num_threads();
+        let (inside, escaped) = on_one_rayon_thread(|| {
+            (
+                rayon::current_num_threads(),
+                on_every_core(rayon::current_num_threads),
+            )
+        });
+        assert_eq!((inside, escaped), (1, global));
+    }
 }

@@ -149,7 +149,7 @@ pub fn clone_expert(
     kind: ControllerKind,
     options: &CloneOptions,
     on_step: &mut dyn FnMut(),
-    progress: &mut dyn FnMut(&Progress),
+    progress: &mut (dyn FnMut(&Progress) + Send),
 ) -> Result<TrainReport, CloneError> {
     let worlds = worlds(&options.maps)?;
     // Load the encoder before collecting, so a bad one fails at once.

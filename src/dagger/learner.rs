@@ -177,7 +177,26 @@ impl Learner {
         budget: &TrainingBudget,
         seed: u64,
         description: String,
-        progress: &mut dyn FnMut(&Progress),
+        progress: &mut (dyn FnMut(&Progress) + Send),
+    ) -> Result<TrainReport, LearnError> {
+        // DAgger flies on one rayon thread beside the renderer; a training has the CPU to
+        // itself, so it gets every core.
+        crate::threads::on_every_core(|| {
+            self.train_here(units, previous, out, budget, seed, description, progress)
+        })
+    }
+
+    /// `train` on the current rayon pool.
+    #[allow(clippy::too_many_arguments)]
+    fn train_here(
+        &mut self,
+        units: &[Vec<DataSample>],
+        previous: Option<&Path>,
+        out: &Path,
+        budget: &TrainingBudget,
+        seed: u64,
+        description: String,
+        progress: &mut (dyn FnMut(&Progress) + Send),
     ) -> Result<TrainReport, LearnError> {
         let start = Instant::now();
         if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
