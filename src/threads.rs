@@ -13,10 +13,11 @@ pub fn on_one_rayon_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     }
 }
 
-/// Runs `f` on a rayon pool of its own as large as the global one would be (one thread per
-/// core, or `RAYON_NUM_THREADS`): work that has the CPU to itself, such as a training
-/// between DAgger's flights, inside `on_one_rayon_thread` would otherwise get one core.
-/// The pool's threads end with it, so none is left spinning beside the renderer after.
+/// Runs `f` on a rayon pool of its own with rayon's default size (`RAYON_NUM_THREADS`, or
+/// one thread per logical CPU): work that runs between flights rather than beside the
+/// renderer, such as a DAgger retraining, would get one core inside `on_one_rayon_thread`.
+/// The pool is dropped after `f`, which tells its threads to exit, so none is left
+/// spinning beside the renderer afterwards.
 pub fn on_every_core<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     match rayon::ThreadPoolBuilder::new().build() {
         Ok(pool) => pool.install(f),

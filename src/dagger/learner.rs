@@ -179,8 +179,8 @@ impl Learner {
         description: String,
         progress: &mut (dyn FnMut(&Progress) + Send),
     ) -> Result<TrainReport, LearnError> {
-        // DAgger flies on one rayon thread beside the renderer; a training has the CPU to
-        // itself, so it gets every core.
+        // DAgger flies on one rayon thread beside the renderer; a training runs between
+        // the flights, so it takes every core.
         crate::threads::on_every_core(|| {
             self.train_here(units, previous, out, budget, seed, description, progress)
         })

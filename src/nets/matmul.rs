@@ -65,14 +65,34 @@ impl<'a, T> ViewMut<'a, T> {
 
 /// Whether an `r × c` matrix with strides `rs`, `cs` lies inside `len` elements.
 fn fits(len: usize, (rs, cs): (usize, usize), r: usize, c: usize) -> bool {
-    r == 0 || c == 0 || (r - 1) * rs + (c - 1) * cs < len
+    if r == 0 || c == 0 {
+        return true;
+    }
+    let last = (r - 1)
+        .checked_mul(rs)
+        .zip((c - 1).checked_mul(cs))
+        .and_then(|(a, b)| a.checked_add(b));
+    last.is_some_and(|last| last < len) && rs.max(cs) <= isize::MAX as usize
+}
+
+/// Whether the `r × c` elements with strides `rs`, `cs` are all distinct: one stride steps
+/// over a whole row or column of the other.
+fn distinct((rs, cs): (usize, usize), r: usize, c: usize) -> bool {
+    let (r1, c1) = (r.saturating_sub(1), c.saturating_sub(1));
+    match (r1, c1) {
+        (0, 0) => true,
+        (_, 0) => rs >= 1,
+        (0, _) => cs >= 1,
+        _ => (cs >= 1 && rs > c1 * cs) || (rs >= 1 && cs > r1 * rs),
+    }
 }
 
 /// `dst ← keep·dst + scale·lhs·rhs` for an `m × k` `lhs` and a `k × n` `rhs`; `keep`
 /// `None` overwrites `dst`. `threads`: `gemm`'s own split of the product.
 ///
 /// # Panics
-/// When a view is smaller than its matrix: a caller's bug, never the data's.
+/// When a view is smaller than its matrix or `dst`'s elements overlap (a caller's bug,
+/// never the data's), or for a `T` that `gemm` has no kernel for.
 pub(super) fn product<T: Copy + 'static>(
     (m, n, k): (usize, usize, usize),
     dst: ViewMut<'_, T>,
@@ -88,8 +108,15 @@ pub(super) fn product<T: Copy + 'static>(
             && fits(rhs.data.len(), (rhs.rs, rhs.cs), k, n),
         "matmul: operands smaller than {m}×{k} · {k}×{n}"
     );
-    // SAFETY: the assert keeps every strided access in bounds, and `dst` is a unique
-    // borrow, so it aliases neither operand.
+    assert!(
+        distinct((dst.rs, dst.cs), m, n),
+        "matmul: the {m}×{n} result's elements overlap (strides {}, {})",
+        dst.rs,
+        dst.cs
+    );
+    // SAFETY: the asserts keep every strided access in bounds (strides fit an isize) and
+    // every result element distinct, so gemm's threads never write one element twice;
+    // `dst` is a unique borrow, so it aliases neither operand.
     unsafe {
         gemm::gemm(
             m,
@@ -151,6 +178,21 @@ mod tests {
             Parallelism::None,
         );
         assert_eq!(d, [-2.0, 4.0, -2.0, 13.0]);
+    }
+
+    #[test]
+    #[should_panic(expected = "elements overlap")]
+    fn overlapping_results_are_refused() {
+        let mut c = [0.0f32; 8];
+        product(
+            (2, 4, 1),
+            ViewMut::rows(&mut c, 1),
+            None,
+            1.0,
+            View::rows(&[1.0; 2], 1),
+            View::rows(&[1.0; 4], 4),
+            Parallelism::None,
+        );
     }
 
     #[test]
