@@ -58,6 +58,37 @@ fn a_flight_is_the_same_on_one_two_and_four_threads() {
 /// installs it).
 const QEMU: &str = "qemu-x86_64";
 
+/// The weights a short DAgger run (the pilot's demonstrations and the first training)
+/// writes for `controller` with `threads` rayon and lavapipe threads.
+fn dagger_weights(controller: &str, threads: usize) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
+        .args(["dagger", "--controller", controller, "--pilot", "1"])
+        .args(["--iterations", "0", "--maps", "map5", "--steps", "80"])
+        .arg("--out")
+        .arg(dir.path())
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .env("LP_NUM_THREADS", threads.to_string())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let file = format!("{controller}.safetensors");
+    std::fs::read(dir.path().join("weights/iter-0").join(file)).unwrap()
+}
+
+// A retraining takes every core (`threads::on_every_core`) although DAgger flies on one.
+#[test]
+fn a_dagger_training_gives_the_same_weights_on_one_and_four_threads() {
+    for controller in ["e2e", "ridge"] {
+        let one = dagger_weights(controller, 1);
+        assert!(dagger_weights(controller, 4) == one, "{controller}");
+    }
+}
+
 #[test]
 fn the_pilots_hash_holds_on_a_cpu_without_avx512() {
     let probe = Command::new(QEMU).arg("--version").output();
