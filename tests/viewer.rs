@@ -269,8 +269,15 @@ fn a_key_held_in_the_pilot_app_window_is_one_takeover_flown_left() {
             .output()
             .expect("xdotool must be installed (Debian package xdotool; .ci/run installs it)")
     };
-    // The window, once it is mapped (xdotool waits for it).
-    let found = xdotool(&["search", "--sync", "--name", "rivernav pilot"]);
+    // The window, once it is mapped and viewable (xdotool waits for it): focusing one that
+    // exists but is not yet mapped fails (BadMatch), and the keys then go nowhere.
+    let found = xdotool(&[
+        "search",
+        "--sync",
+        "--onlyvisible",
+        "--name",
+        "rivernav pilot",
+    ]);
     let window = String::from_utf8_lossy(&found.stdout)
         .lines()
         .next()
