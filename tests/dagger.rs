@@ -68,11 +68,11 @@ fn weights(out: &Path, k: u32) -> Vec<u8> {
 fn dagger_aggregates_every_takeover_and_retrains_on_the_whole_aggregate() {
     let encoder = assets_dir().unwrap().join("vae.safetensors");
     let mut camera = small_camera();
-    // Beginner pilot 1 on the two hard maps, 35 s each, past map5's bends: its first
-    // policies need help (with the shipped encoder: takeovers in iterations 1 and 2, none
-    // in 3, so both the retraining and the kept policy are checked).
+    // Beginner pilot 1 on the two hard maps, 15 s each: its first policy, from 300
+    // demonstration samples, needs help (with the shipped encoder: takeovers in iteration
+    // 1, none in 2 and 3, so both the retraining and the kept policy are checked).
     let dir = tempfile::tempdir().unwrap();
-    let mut cfg = config(1, &["map5", "map6"], 350, 3);
+    let mut cfg = config(1, &["map5", "map6"], 150, 3);
     cfg.pilot = PilotProfile::named("1").unwrap();
     let reports = run(
         &cfg,

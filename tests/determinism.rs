@@ -33,10 +33,10 @@ fn trajectory_of(mut cmd: Command, args: &[&str], threads: Option<usize>) -> Str
 
 /// The expert flying map5 alone, seed 3 (1,247 steps).
 const EXPERT_MAP5_SEED3: &str = "15d6935283cbf1c2c2ff50b64690adc04f17ffc089566723bfb425bd0b7277ec";
-/// vae flying map5, seed 3 (297 steps, to its failure at 59 m), on AVX-512 with Mesa
+/// vae flying map5, seed 3 (252 steps, to its failure at 50 m), on AVX-512 with Mesa
 /// 25.0.7's lavapipe.
 const VAE_MAP5_SEED3_AVX512_MESA25: &str =
-    "7cda884efaeb6c6456ddfd737552655344a2cad47d81c01c234192618428a65a";
+    "07c0ded617bb445ac95c02f2379b9f491329c38031922e0737836e0bfbbb1c51";
 
 #[test]
 fn a_flight_is_the_same_on_one_two_and_four_threads() {
