@@ -254,7 +254,9 @@ fn several_study_seeds_give_one_report_each_and_the_claims_stability() {
     let csv = std::fs::read_to_string(out.join("report/time_split.csv")).unwrap();
     assert_eq!(csv.lines().count(), 11, "{csv}");
     for row in csv.lines().skip(1) {
-        let cells: Vec<f64> = row.split(',').skip(2).map(|c| c.parse().unwrap()).collect();
+        let cells: Vec<f64> = row.split(',').skip(3).map(|c| c.parse().unwrap()).collect();
+        let stolen: f64 = row.split(',').nth(2).unwrap().parse().unwrap();
+        assert!((0.0..=1.0).contains(&stolen), "{row}");
         assert!(cells[0] > 0.0, "{row}");
         assert!(
             (cells[1..].iter().sum::<f64>() - cells[0]).abs() < 0.5,

@@ -36,7 +36,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::Camera;
-use crate::cpu::Cpu;
+use crate::cpu::{Cpu, CpuTimes};
 use crate::dagger::DaggerError;
 use crate::files::write_atomically;
 
@@ -183,6 +183,7 @@ pub fn run_study(
             }
             let dir = path.parent().expect("units/NAME").to_path_buf();
             let started = Instant::now();
+            let ticks = CpuTimes::now();
             let mut on_step = || progress(StudyProgress::Step);
             let mut cx = UnitContext {
                 scale,
@@ -203,6 +204,7 @@ pub fn run_study(
                     wall_s: started.elapsed().as_secs_f64(),
                     cpu: Some(Cpu::here()),
                     split: Some(cx.split),
+                    load: ticks.zip(CpuTimes::now()).and_then(|(a, b)| a.until(&b)),
                 },
             )?;
             write_json(&path, &result)?;

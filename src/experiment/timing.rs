@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::scale::{group_controller, split_unit};
-use crate::cpu::Cpu;
+use crate::cpu::{Cpu, Load};
 use crate::dagger::Timings;
 
 /// A unit's wall time and the CPU it ran on.
@@ -23,6 +23,9 @@ pub struct Timing {
     /// Where the time went (none in studies written before it was kept).
     #[serde(default)]
     pub split: Option<UnitSplit>,
+    /// How loaded the machine was meanwhile (none where unknown or not kept).
+    #[serde(default)]
+    pub load: Option<Load>,
 }
 
 /// Where a unit's seconds went. A DAgger flight resumed from its committed chunk counts the
@@ -82,16 +85,21 @@ fn group(unit: &str) -> String {
     }
 }
 
-/// One row per unit: its name, then the columns (`time_split.csv`).
+/// One row per unit: its name, its CPU and the share of it stolen, then the columns
+/// (`time_split.csv`).
 pub(super) fn split_csv(timings: &BTreeMap<String, Timing>) -> String {
-    let mut csv = format!("unit,cpu,{}\n", COLUMNS.map(|(_, key)| key).join(","));
+    let mut csv = format!(
+        "unit,cpu,cpu_stolen_share,{}\n",
+        COLUMNS.map(|(_, key)| key).join(",")
+    );
     for (unit, t) in timings {
         let cpu = t
             .cpu
             .as_ref()
             .map_or(String::new(), |c| c.model.replace(',', " "));
+        let stolen = t.load.map_or(String::new(), |l| format!("{:.3}", l.stolen));
         let cells: Vec<String> = parts(t).iter().map(|v| format!("{v:.1}")).collect();
-        let _ = writeln!(csv, "{unit},{cpu},{}", cells.join(","));
+        let _ = writeln!(csv, "{unit},{cpu},{stolen},{}", cells.join(","));
     }
     csv
 }
@@ -105,23 +113,30 @@ pub(super) fn split_markdown(timings: &BTreeMap<String, Timing>, study_seeds: u3
     }
     let _ = write!(
         md,
-        "Seconds summed over the units that kept their timing ({} of them; `report/time_split.csv` has each), on the machines that ran them. Rendering is the camera's; pilots and simulation are the simulated pilots, the flight and its checks; the controller is its features and network; the last column is what the others leave. Wall-clock figures vary with the machine's load.\n\n| units | n | {} |\n|---|---|{}\n",
+        "Seconds summed over the units that kept their timing ({} of them; `report/time_split.csv` has each), on the machines that ran them. Rendering is the camera's; pilots and simulation are the simulated pilots, the flight and its checks; the controller is its features and network; the part after them is what the others leave. Wall-clock figures vary with the machine's load: the last column is the share of the machine's CPU time that its host gave to other machines meanwhile (steal, over the units that kept it, weighted by their wall time).\n\n| units | n | {} | CPU stolen |\n|---|---|{}---|\n",
         timings.len(),
         COLUMNS.map(|(label, _)| label).join(" | "),
         "---|".repeat(COLUMNS.len())
     );
-    let mut groups: BTreeMap<String, (usize, [f64; 8])> = BTreeMap::new();
-    let mut total = [0.0; 8];
+    // Per group: units, the parts' seconds, and the stolen share's wall-weighted sum and weight.
+    type Sums = (usize, [f64; 8], [f64; 2]);
+    let mut groups: BTreeMap<String, Sums> = BTreeMap::new();
+    let mut total: Sums = (0, [0.0; 8], [0.0; 2]);
     for (unit, t) in timings {
         let p = parts(t);
-        let g = groups.entry(group(unit)).or_insert((0, [0.0; 8]));
-        g.0 += 1;
-        for i in 0..8 {
-            g.1[i] += p[i];
-            total[i] += p[i];
+        let stolen = t.load.map(|l| [l.stolen * t.wall_s, t.wall_s]);
+        for g in [groups.entry(group(unit)).or_default(), &mut total] {
+            g.0 += 1;
+            for (sum, part) in g.1.iter_mut().zip(p) {
+                *sum += part;
+            }
+            if let Some([s, w]) = stolen {
+                g.2[0] += s;
+                g.2[1] += w;
+            }
         }
     }
-    let row = |md: &mut String, name: &str, n: usize, v: &[f64; 8]| {
+    let row = |md: &mut String, name: &str, (n, v, stolen): &Sums| {
         let cells: Vec<String> = v
             .iter()
             .enumerate()
@@ -136,17 +151,21 @@ pub(super) fn split_markdown(timings: &BTreeMap<String, Timing>, study_seeds: u3
                 }
             })
             .collect();
-        let _ = writeln!(md, "| {name} | {n} | {} |", cells.join(" | "));
+        let stolen = match stolen[1] > 0.0 {
+            true => format!("{:.0} %", 100.0 * stolen[0] / stolen[1]),
+            false => "–".to_string(),
+        };
+        let _ = writeln!(md, "| {name} | {n} | {} | {stolen} |", cells.join(" | "));
     };
-    for (name, (n, v)) in &groups {
-        row(&mut md, name, *n, v);
+    for (name, sums) in &groups {
+        row(&mut md, name, sums);
     }
-    row(&mut md, "**all**", timings.len(), &total);
+    row(&mut md, "**all**", &total);
     let _ = writeln!(
         md,
         "\nThe units' wall times add up to {:.1} min, {:.1} min per study seed over {study_seeds}: the study's time when one machine runs them one after another.",
-        total[0] / 60.0,
-        total[0] / 60.0 / f64::from(study_seeds.max(1))
+        total.1[0] / 60.0,
+        total.1[0] / 60.0 / f64::from(study_seeds.max(1))
     );
     md
 }
@@ -170,6 +189,7 @@ mod tests {
                 tests_s: tests,
                 tests_render_s: tests / 2.0,
             }),
+            load: None,
         }
     }
 
@@ -183,15 +203,30 @@ mod tests {
             wall_s: 5.0,
             cpu: None,
             split: None,
+            load: None,
         };
         assert_eq!(parts(&old)[7], 5.0);
     }
 
     #[test]
     fn units_are_summed_by_group_and_in_all() {
+        let stolen = |t: Timing, share| Timing {
+            load: Some(Load {
+                busy: 1.0 - share,
+                idle: 0.0,
+                stolen: share,
+            }),
+            ..t
+        };
         let timings: BTreeMap<String, Timing> = [
-            ("seed1/pilot1".to_string(), timing(20.0, 4.0, 6.0)),
-            ("seed2/pilot2".to_string(), timing(10.0, 2.0, 2.0)),
+            (
+                "seed1/pilot1".to_string(),
+                stolen(timing(20.0, 4.0, 6.0), 0.4),
+            ),
+            (
+                "seed2/pilot2".to_string(),
+                stolen(timing(10.0, 2.0, 2.0), 0.1),
+            ),
             ("seed1/pilot11".to_string(), timing(30.0, 3.0, 8.0)),
             ("seed1/teach-repeat".to_string(), timing(4.0, 0.0, 3.0)),
         ]
@@ -202,8 +237,18 @@ mod tests {
         assert!(md.contains("| teach-repeat | 1 | 4.0 |"), "{md}");
         assert!(md.contains("| **all** | 4 | 64 |"), "{md}");
         assert!(md.contains("0.5 min per study seed over 2"), "{md}");
+        // The stolen share is weighted by wall time, over the units that kept it.
+        let line = |start: &str| md.lines().find(|l| l.starts_with(start)).unwrap_or("");
+        assert!(line("| ridge pilots |").ends_with("| 30 % |"), "{md}");
+        assert!(line("| vae pilots |").ends_with("| – |"), "{md}");
+        assert!(line("| **all** |").ends_with("| 30 % |"), "{md}");
         let csv = split_csv(&timings);
         assert_eq!(csv.lines().count(), 5);
-        assert!(csv.starts_with("unit,cpu,wall_s,dagger_render_s,"), "{csv}");
+        assert!(
+            csv.starts_with("unit,cpu,cpu_stolen_share,wall_s,dagger_render_s,"),
+            "{csv}"
+        );
+        assert!(csv.contains("seed1/pilot1,,0.400,20.0,"), "{csv}");
+        assert!(csv.contains("seed1/pilot11,,,30.0,"), "{csv}");
     }
 }
