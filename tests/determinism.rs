@@ -18,17 +18,27 @@ fn trajectory(args: &[&str], threads: Option<usize>) -> String {
 fn trajectory_of(mut cmd: Command, args: &[&str], threads: Option<usize>) -> String {
     cmd.arg("fly").args(args).arg("--json");
     if let Some(t) = threads {
-        cmd.env("RAYON_NUM_THREADS", t.to_string())
-            .env("LP_NUM_THREADS", t.to_string());
+        on_threads(&mut cmd, t);
     }
+    let summary: serde_json::Value = serde_json::from_slice(&succeed(&mut cmd)).unwrap();
+    summary["trajectory_sha256"].as_str().unwrap().to_string()
+}
+
+/// Sets `cmd`'s rayon and lavapipe thread counts to `threads`.
+fn on_threads(cmd: &mut Command, threads: usize) -> &mut Command {
+    cmd.env("RAYON_NUM_THREADS", threads.to_string())
+        .env("LP_NUM_THREADS", threads.to_string())
+}
+
+/// Runs `cmd`, which must succeed; its standard output.
+fn succeed(cmd: &mut Command) -> Vec<u8> {
     let out = cmd.output().unwrap();
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    summary["trajectory_sha256"].as_str().unwrap().to_string()
+    out.stdout
 }
 
 /// The expert flying map5 alone, seed 3 (1,247 steps).
@@ -62,20 +72,12 @@ const QEMU: &str = "qemu-x86_64";
 /// writes for `controller` with `threads` rayon and lavapipe threads.
 fn dagger_weights(controller: &str, threads: usize) -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_rivernav"))
-        .args(["dagger", "--controller", controller, "--pilot", "1"])
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_rivernav"));
+    cmd.args(["dagger", "--controller", controller, "--pilot", "1"])
         .args(["--iterations", "0", "--maps", "map5", "--steps", "80"])
         .arg("--out")
-        .arg(dir.path())
-        .env("RAYON_NUM_THREADS", threads.to_string())
-        .env("LP_NUM_THREADS", threads.to_string())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+        .arg(dir.path());
+    succeed(on_threads(&mut cmd, threads));
     let file = format!("{controller}.safetensors");
     std::fs::read(dir.path().join("weights/iter-0").join(file)).unwrap()
 }
