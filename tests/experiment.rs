@@ -146,6 +146,12 @@ fn quick_study_writes_every_figure_table_and_claim_and_resumes() {
     // Table 3 tests pilot × map samples: 2 pilots × 1 map of each difficulty at this scale.
     let h1 = &claims[0]["parts"][0];
     assert_eq!(h1["n"], serde_json::json!([2, 2]), "{h1}");
+    // The test flights' comparisons take one value per controller, not one per flight:
+    // 2 trials and 2 flights per light here, yet 2 samples per group.
+    for id in ["vae-longest-e2e-shortest", "vae-best-under-each-light"] {
+        let c = claims.iter().find(|c| c["id"] == id).unwrap();
+        assert_eq!(c["parts"][0]["n"], serde_json::json!([2, 2]), "{c}");
+    }
 
     // A finished study resumes without redoing anything.
     assert_resumes("quick", &whole, &[], 8);

@@ -287,13 +287,6 @@ pub(super) fn ir_samples(group: &[&PilotResult], difficulty: Option<&str>, k: u3
     v
 }
 
-pub(super) fn per_failure(flights: &[FlightMetrics]) -> Vec<f64> {
-    flights
-        .iter()
-        .map(|f| f64::from(f.distance_per_failure_m))
-        .collect()
-}
-
 pub(super) fn numbers(
     scale: &Scale,
     study_seed: u32,

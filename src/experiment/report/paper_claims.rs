@@ -1,7 +1,7 @@
 //! The paper's claims (and the pilots' calibration), each split into parts over the
 //! report's samples.
 
-use super::numbers::{Numbers, PilotRow, by_group, ir_samples, per_failure, trials, values};
+use super::numbers::{Counted, Numbers, PilotRow, by_group, ir_samples, trials};
 use super::{DIFFICULTIES, E2E, RIDGE, VAE};
 use crate::experiment::claims::{Claim, Part};
 use crate::experiment::units::PilotResult;
@@ -73,9 +73,11 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         "the intervention rate in [hard] maps are higher than in the easy and medium maps",
         parts,
     ));
-    let trial_samples = |g: &[&PilotResult]| -> Vec<f64> {
-        g.iter().flat_map(|p| values(&p.tests.trials_m)).collect()
-    };
+    // The test flights' comparisons take one value per controller: its flights share the
+    // controller (trials from one start nearly repeat each other), so they are not
+    // independent samples of its group.
+    let trial_samples =
+        |g: &[&PilotResult]| -> Vec<f64> { g.iter().map(|p| trials(p).mean).collect() };
     let reach = scale.trial_steps as f32 * 0.2;
     let ceiling = (reach < 0.95 * n.test_map_length_m).then(|| {
         format!(
@@ -129,7 +131,7 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     out.push(c);
     let flights = |g: &[&PilotResult]| -> Vec<f64> {
         g.iter()
-            .flat_map(|p| per_failure(&p.tests.random_starts))
+            .map(|p| Counted::of(&p.tests.random_starts).per_failure_m)
             .collect()
     };
     out.push(Claim::new(
@@ -161,12 +163,9 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     );
     let condition = |g: &[&PilotResult], light: &str| -> Vec<f64> {
         g.iter()
-            .flat_map(|p| {
-                p.tests
-                    .lights
-                    .iter()
-                    .filter(|(l, _)| l == light)
-                    .flat_map(|(_, f)| per_failure(f))
+            .filter_map(|p| {
+                let (_, f) = p.tests.lights.iter().find(|(l, _)| l == light)?;
+                Some(Counted::of(f).per_failure_m)
             })
             .collect()
     };
@@ -188,17 +187,18 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
             parts,
         )
         .note(
-            "tested on every pilot's flights per light (the figure shows each group's best pilot)",
+            "tested on every pilot's distance per failure under each light (the figure shows each group's best pilot)",
         ),
     );
     let at_height = |g: &[&PilotResult], h: f32| -> Vec<f64> {
         g.iter()
-            .flat_map(|p| {
-                p.tests
+            .filter_map(|p| {
+                let (_, f) = p
+                    .tests
                     .heights
                     .iter()
-                    .filter(|(x, _)| (*x - h).abs() < 1e-3)
-                    .flat_map(|(_, f)| per_failure(f))
+                    .find(|(x, _)| (*x - h).abs() < 1e-3)?;
+                Some(Counted::of(f).per_failure_m)
             })
             .collect()
     };
@@ -218,7 +218,7 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
                 })
                 .collect(),
         )
-        .note("tested on every pilot's flights per height"),
+        .note("tested on every pilot's distance per failure at each height"),
     );
     let f = &n.fig18;
     out.push(Claim::new(
