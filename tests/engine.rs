@@ -10,7 +10,7 @@ use rivernav::failure::{FailureCause, FailureRules};
 use rivernav::flight::FlightParams;
 use rivernav::pilot::{Control, Pilot, PilotProfile};
 use rivernav::runner::{EachStep, FlightRun, HookError, StepView};
-use rivernav::world::{Difficulty, MapSpec, World, catalogue, resolve};
+use rivernav::world::{Difficulty, Light, MapSpec, World, catalogue, resolve};
 
 /// The hash of a trajectory's positions and commands, bit for bit.
 fn hash_of(records: &[StepRecord]) -> u64 {
@@ -53,6 +53,51 @@ fn same_seed_gives_the_same_world_and_trajectory_bit_for_bit() {
     let other = World::generate(&MapSpec { seed: 92, ..spec });
     assert_ne!(a.fingerprint(), other.fingerprint());
     assert_ne!(trajectory_hash(&a, 5), trajectory_hash(&a, 6));
+}
+
+#[test]
+fn another_light_changes_the_look_and_not_the_river() {
+    for name in ["novel1", "novel2", "map3"] {
+        let spec = resolve(name).unwrap();
+        let layouts: Vec<u64> = Light::ALL
+            .iter()
+            .map(|&light| {
+                World::generate(&MapSpec {
+                    light,
+                    ..spec.clone()
+                })
+                .fingerprint()
+            })
+            .collect();
+        assert!(
+            layouts.windows(2).all(|w| w[0] == w[1]),
+            "{name}: {layouts:?}"
+        );
+        let dark = World::generate(&resolve(&format!("{name}:dark")).unwrap());
+        assert_eq!(
+            (dark.spec.light, dark.fingerprint()),
+            (Light::Dark, layouts[0])
+        );
+    }
+    assert!(resolve("novel1:dusk").is_err() && resolve("novel9:dark").is_err());
+    // The test maps keep the rivers they had while the light also seeded the layout
+    // (the counts and widths of `rivernav maps` before 2026-12-22).
+    for (name, trees, branches, bushes, min_width_m) in [
+        ("novel1", 204, 14, 72, 11.355125),
+        ("novel2", 162, 28, 48, 8.188547),
+    ] {
+        let s = World::generate(&resolve(name).unwrap()).stats();
+        assert_eq!(
+            (s.trees, s.branches, s.bushes),
+            (trees, branches, bushes),
+            "{name}"
+        );
+        assert!(
+            (s.min_width_m - min_width_m).abs() < 1e-5,
+            "{name}: {}",
+            s.min_width_m
+        );
+    }
 }
 
 #[test]

@@ -23,7 +23,7 @@ use sha2::{Digest, Sha256};
 /// Where, how high and how fast, who watches, and what counts as failure.
 #[derive(Debug, Clone, Args)]
 pub struct FlightOpts {
-    /// Catalogue map (map1…map6, novel1, novel2) or spec DIFFICULTY[:THEME][:LIGHT][:seed=N].
+    /// Catalogue map (map1…map6, novel1, novel2), one under another light (novel1:dark), or spec DIFFICULTY[:THEME][:LIGHT][:seed=N].
     #[arg(long, default_value = "map1")]
     pub map: String,
     /// Pilot: expert, beginner, or a Table 2 number (1–15). Flies alone, or watches the controller.

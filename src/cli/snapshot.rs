@@ -14,7 +14,7 @@ use rivernav::world::{World, resolve};
 /// Flags of `snapshot`.
 #[derive(Debug, Args)]
 pub struct SnapshotArgs {
-    /// Catalogue map or spec (e.g. map5, novel1, hard:autumn:dark:seed=3).
+    /// Catalogue map, one under another light, or spec (e.g. map5, novel1:dark, hard:autumn:dark:seed=3).
     #[arg(long, default_value = "map5")]
     map: String,
     /// Where along the river, m from the start; the UAV sits in the corridor middle facing downstream.

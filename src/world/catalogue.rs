@@ -102,7 +102,8 @@ pub fn catalogue() -> Vec<CatalogueEntry> {
             Theme::Autumn,
             Light::Bright,
             225.0,
-            901,
+            // The layout that seed 901 gave novel1 while the light also seeded it.
+            17_428_512_612_931_827_394,
         ),
         entry(
             "novel2",
@@ -111,7 +112,8 @@ pub fn catalogue() -> Vec<CatalogueEntry> {
             Theme::Rocky,
             Light::Dark,
             240.0,
-            902,
+            // The layout that seed 902 gave novel2 while the light also seeded it.
+            17_428_512_612_931_827_395,
         ),
     ]
 }
@@ -119,11 +121,24 @@ pub fn catalogue() -> Vec<CatalogueEntry> {
 /// The training maps' names, in order.
 pub const TRAINING_MAPS: [&str; 6] = ["map1", "map2", "map3", "map4", "map5", "map6"];
 
-/// Resolves a catalogue name or a spec string (`DIFFICULTY[:THEME][:LIGHT][:seed=N]`).
+/// Resolves a catalogue name, a catalogue map under another light (`novel1:dark`: the same
+/// river) or a spec string (`DIFFICULTY[:THEME][:LIGHT][:seed=N]`).
 pub fn resolve(name_or_spec: &str) -> Result<MapSpec, SpecError> {
     let key = name_or_spec.trim().to_lowercase();
-    if let Some(e) = catalogue().into_iter().find(|e| e.name == key) {
-        return Ok(e.spec);
+    let (name, light) = key.split_once(':').unwrap_or((&key, ""));
+    if let Some(e) = catalogue().into_iter().find(|e| e.name == name) {
+        if light.is_empty() {
+            return Ok(e.spec);
+        }
+        return match Light::named(light) {
+            Some(light) => Ok(MapSpec { light, ..e.spec }),
+            None => Err(SpecError {
+                spec: name_or_spec.to_string(),
+                problem: format!(
+                    "'{light}' is not a light (dark, normal or bright), the one thing a catalogue map can be given"
+                ),
+            }),
+        };
     }
     if key.starts_with("map") || key.starts_with("novel") {
         return Err(SpecError {

@@ -59,7 +59,7 @@ pub struct MapSpec {
 /// A map spec string that could not be parsed.
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[error(
-    "bad map spec '{spec}': {problem}; expected a catalogue name (map1…map6, novel1, novel2) or DIFFICULTY[:THEME][:LIGHT][:seed=N][:len=M] with difficulty easy|medium|hard, theme summer|autumn|rocky, light dark|normal|bright, length 100–400 m"
+    "bad map spec '{spec}': {problem}; expected a catalogue name (map1…map6, novel1, novel2), one with a light (novel1:dark) or DIFFICULTY[:THEME][:LIGHT][:seed=N][:len=M] with difficulty easy|medium|hard, theme summer|autumn|rocky, light dark|normal|bright, length 100–400 m"
 )]
 pub struct SpecError {
     /// The text given.
@@ -115,6 +115,11 @@ impl Theme {
 impl Light {
     /// All lighting presets, darkest first.
     pub const ALL: [Light; 3] = [Light::Dark, Light::Normal, Light::Bright];
+    /// The preset of a lower-case name (`dark`, `normal`, `bright`).
+    pub fn named(name: &str) -> Option<Light> {
+        parse_named(&Light::ALL, Light::name, name)
+    }
+
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         match self {

@@ -12,7 +12,7 @@ use super::obstacle::{Obstacle, ObstacleKind};
 use super::params::WorldParams;
 use super::river::{River, RiverCoord, bounds};
 use super::spatial::ObstacleIndex;
-use super::spec::MapSpec;
+use super::spec::{Light, MapSpec};
 use super::terrain::Terrain;
 use super::vegetation::Vegetation;
 
@@ -77,11 +77,18 @@ pub struct MapStats {
     pub bushes: usize,
 }
 
+/// The light's term in the layout's seed: the light changes only how a map looks, so a map
+/// under another light is the same river (the paper's Fig. 15 and 16). It is the term that
+/// normal light had when the light also seeded the layout (until 2026-12-22), so every
+/// normal-light map keeps its layout.
+const LAYOUT_LIGHT: u64 = Light::Normal as u64;
+
 impl World {
-    /// Generates the world of a spec (deterministic: same spec, same world, bit for bit).
+    /// Generates the world of a spec (deterministic: same spec, same world, bit for bit;
+    /// the light changes the look only).
     pub fn generate(spec: &MapSpec) -> Self {
         let params = WorldParams::new(spec.difficulty, spec.theme);
-        let salt = (spec.difficulty as u64) << 8 | (spec.theme as u64) << 4 | spec.light as u64;
+        let salt = (spec.difficulty as u64) << 8 | (spec.theme as u64) << 4 | LAYOUT_LIGHT;
         let mut rng =
             ChaCha8Rng::seed_from_u64(spec.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ salt);
         // Reject rivers that fold back within reach of themselves (rare; deterministic).
