@@ -3,6 +3,7 @@
 
 use super::numbers::{Counted, Numbers, PilotRow, by_group, ir_samples, trials};
 use super::{DIFFICULTIES, E2E, RIDGE, VAE};
+use crate::episode::FlightMetrics;
 use crate::experiment::claims::{Claim, Part};
 use crate::experiment::units::PilotResult;
 use crate::pilot::Level;
@@ -75,9 +76,15 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     ));
     // The test flights' comparisons take one value per controller: its flights share the
     // controller (trials from one start nearly repeat each other), so they are not
-    // independent samples of its group.
-    let trial_samples =
-        |g: &[&PilotResult]| -> Vec<f64> { g.iter().map(|p| trials(p).mean).collect() };
+    // independent samples of its group. Figs. 12 and 13 take the pilots' own rows.
+    let of_group = |group: &str, f: fn(&PilotRow) -> f64| -> Vec<f64> {
+        n.pilots
+            .iter()
+            .filter(|r| r.controller == group)
+            .map(f)
+            .collect()
+    };
+    let trial_samples = |group: &str| of_group(group, |r| r.trial_mean_m);
     let reach = scale.trial_steps as f32 * 0.2;
     let ceiling = (reach < 0.95 * n.test_map_length_m).then(|| {
         format!(
@@ -92,14 +99,14 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         vec![
             Part::greater(
                 "vae above ridge",
-                &trial_samples(&vae),
-                &trial_samples(&ridge),
+                &trial_samples(VAE),
+                &trial_samples(RIDGE),
             ),
-            Part::greater("vae above e2e", &trial_samples(&vae), &trial_samples(&e2e)),
+            Part::greater("vae above e2e", &trial_samples(VAE), &trial_samples(E2E)),
             Part::greater(
                 "ridge above e2e",
-                &trial_samples(&ridge),
-                &trial_samples(&e2e),
+                &trial_samples(RIDGE),
+                &trial_samples(E2E),
             ),
         ],
     );
@@ -129,18 +136,14 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         c = c.note(note.clone());
     }
     out.push(c);
-    let flights = |g: &[&PilotResult]| -> Vec<f64> {
-        g.iter()
-            .map(|p| Counted::of(&p.tests.random_starts).per_failure_m)
-            .collect()
-    };
+    let flights = |group: &str| of_group(group, |r| r.per_failure_m);
     out.push(Claim::new(
         "vae-most-distance-per-failure",
         "Fig. 13",
         "the VAE achieves a higher average distance flown by itself per failure",
         vec![
-            Part::greater("vae above ridge", &flights(&vae), &flights(&ridge)),
-            Part::greater("vae above e2e", &flights(&vae), &flights(&e2e)),
+            Part::greater("vae above ridge", &flights(VAE), &flights(RIDGE)),
+            Part::greater("vae above e2e", &flights(VAE), &flights(E2E)),
         ],
     ));
     let ms = |g: &[&PilotResult]| -> Vec<f64> {
@@ -161,13 +164,18 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         )
         .note("wall-clock times per pilot on this machine; they vary with its load"),
     );
+    // Each controller's distance per failure over the flights `pick` finds.
+    let per_failure =
+        |g: &[&PilotResult], pick: &dyn Fn(&PilotResult) -> Option<&[FlightMetrics]>| -> Vec<f64> {
+            g.iter()
+                .filter_map(|p| Some(Counted::of(pick(p)?).per_failure_m))
+                .collect()
+        };
     let condition = |g: &[&PilotResult], light: &str| -> Vec<f64> {
-        g.iter()
-            .filter_map(|p| {
-                let (_, f) = p.tests.lights.iter().find(|(l, _)| l == light)?;
-                Some(Counted::of(f).per_failure_m)
-            })
-            .collect()
+        per_failure(g, &|p| {
+            let (_, f) = p.tests.lights.iter().find(|(l, _)| l == light)?;
+            Some(f)
+        })
     };
     let mut parts = Vec::new();
     for light in ["dark", "normal", "bright"] {
@@ -191,16 +199,14 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         ),
     );
     let at_height = |g: &[&PilotResult], h: f32| -> Vec<f64> {
-        g.iter()
-            .filter_map(|p| {
-                let (_, f) = p
-                    .tests
-                    .heights
-                    .iter()
-                    .find(|(x, _)| (*x - h).abs() < 1e-3)?;
-                Some(Counted::of(f).per_failure_m)
-            })
-            .collect()
+        per_failure(g, &|p| {
+            let (_, f) = p
+                .tests
+                .heights
+                .iter()
+                .find(|(x, _)| (*x - h).abs() < 1e-3)?;
+            Some(f)
+        })
     };
     out.push(
         Claim::new(
