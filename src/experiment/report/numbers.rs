@@ -43,6 +43,13 @@ impl Counted {
         }
     }
 
+    /// Failures per km the agent flew itself (none without any such flying). Unlike the
+    /// distance per failure, which is the distance flown when nothing failed, it is an
+    /// estimate for a controller that never failed too, so groups can be compared on it.
+    pub(super) fn failures_per_km(&self) -> Option<f64> {
+        (self.agent_distance_m > 0.0).then(|| self.failures as f64 * 1000.0 / self.agent_distance_m)
+    }
+
     pub(super) fn cell(&self) -> String {
         let hi = self.ci90_m[1].map_or("∞".into(), |h| format!("{h:.0}"));
         format!(
@@ -130,6 +137,8 @@ pub(super) struct PilotRow {
     pub(super) trial_mean_m: f64,
     /// Fig. 13's value, m.
     pub(super) per_failure_m: f64,
+    /// Fig. 13's failures per km of the agent's own flying, what the claims test.
+    pub(super) failures_per_km: Option<f64>,
     pub(super) reaction_delay_s: f32,
     pub(super) sight_range_m: f32,
     pub(super) half_fov_deg: f32,
@@ -385,6 +394,7 @@ pub(super) fn numbers(
             roughness_dps: p.iterations.iter().map(|i| i.label_roughness_dps).collect(),
             trial_mean_m: trials(p).mean,
             per_failure_m: Counted::of(&p.tests.random_starts).per_failure_m,
+            failures_per_km: Counted::of(&p.tests.random_starts).failures_per_km(),
             reaction_delay_s: p.profile.reaction_delay_s,
             sight_range_m: p.profile.sight.range_m,
             half_fov_deg: p.profile.sight.half_fov_deg,
@@ -457,5 +467,27 @@ pub(super) fn numbers(
             })
             .collect(),
         claims: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Counted;
+
+    fn counted(agent_distance_m: f64, failures: u64) -> Counted {
+        Counted {
+            flights: 1,
+            agent_distance_m,
+            failures,
+            per_failure_m: 0.0,
+            ci90_m: [None, None],
+        }
+    }
+
+    #[test]
+    fn failures_per_km_estimates_a_flight_without_failures_and_needs_some_flying() {
+        assert_eq!(counted(500.0, 2).failures_per_km(), Some(4.0));
+        assert_eq!(counted(1100.0, 0).failures_per_km(), Some(0.0));
+        assert_eq!(counted(0.0, 3).failures_per_km(), None);
     }
 }

@@ -77,14 +77,14 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     // The test flights' comparisons take one value per controller: its flights share the
     // controller (trials from one start nearly repeat each other), so they are not
     // independent samples of its group. Figs. 12 and 13 take the pilots' own rows.
-    let of_group = |group: &str, f: fn(&PilotRow) -> f64| -> Vec<f64> {
+    let of_group = |group: &str, f: fn(&PilotRow) -> Option<f64>| -> Vec<f64> {
         n.pilots
             .iter()
             .filter(|r| r.controller == group)
-            .map(f)
+            .filter_map(f)
             .collect()
     };
-    let trial_samples = |group: &str| of_group(group, |r| r.trial_mean_m);
+    let trial_samples = |group: &str| of_group(group, |r| Some(r.trial_mean_m));
     let reach = scale.trial_steps as f32 * 0.2;
     let ceiling = (reach < 0.95 * n.test_map_length_m).then(|| {
         format!(
@@ -136,14 +136,24 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         c = c.note(note.clone());
     }
     out.push(c);
-    let flights = |group: &str| of_group(group, |r| r.per_failure_m);
+    // Failures per km, not distance per failure: a controller without failures has flown
+    // a lower bound, and two groups of such bounds would differ by their distances alone.
+    let flights = |group: &str| of_group(group, |r| r.failures_per_km);
     out.push(Claim::new(
         "vae-most-distance-per-failure",
         "Fig. 13",
         "the VAE achieves a higher average distance flown by itself per failure",
         vec![
-            Part::greater("vae above ridge", &flights(VAE), &flights(RIDGE)),
-            Part::greater("vae above e2e", &flights(VAE), &flights(E2E)),
+            Part::greater(
+                "ridge fails more per km than vae",
+                &flights(RIDGE),
+                &flights(VAE),
+            ),
+            Part::greater(
+                "e2e fails more per km than vae",
+                &flights(E2E),
+                &flights(VAE),
+            ),
         ],
     ));
     let ms = |g: &[&PilotResult]| -> Vec<f64> {
@@ -164,11 +174,11 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
         )
         .note("wall-clock times per pilot on this machine; they vary with its load"),
     );
-    // Each controller's distance per failure over the flights `pick` finds.
+    // Each controller's failures per km over the flights `pick` finds.
     let per_failure =
         |g: &[&PilotResult], pick: &dyn Fn(&PilotResult) -> Option<&[FlightMetrics]>| -> Vec<f64> {
             g.iter()
-                .filter_map(|p| Some(Counted::of(pick(p)?).per_failure_m))
+                .filter_map(|p| Counted::of(pick(p)?).failures_per_km())
                 .collect()
         };
     let condition = |g: &[&PilotResult], light: &str| -> Vec<f64> {
@@ -181,9 +191,9 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     for light in ["dark", "normal", "bright"] {
         for (name, other) in [(RIDGE, &ridge), (E2E, &e2e)] {
             parts.push(Part::greater(
-                format!("{light}: vae above {name}"),
-                &condition(&vae, light),
+                format!("{light}: {name} fails more per km than vae"),
                 &condition(other, light),
+                &condition(&vae, light),
             ));
         }
     }
@@ -195,7 +205,7 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
             parts,
         )
         .note(
-            "tested on every pilot's distance per failure under each light (the figure shows each group's best pilot)",
+            "tested on every pilot's failures per km under each light (the figure shows each group's best pilot's distance per failure)",
         ),
     );
     let at_height = |g: &[&PilotResult], h: f32| -> Vec<f64> {
@@ -217,14 +227,14 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
                 .iter()
                 .map(|(name, g)| {
                     Part::greater(
-                        format!("{name}: 5 m above 9 m"),
-                        &at_height(g, 5.0),
+                        format!("{name}: more failures per km at 9 m than at 5 m"),
                         &at_height(g, 9.0),
+                        &at_height(g, 5.0),
                     )
                 })
                 .collect(),
         )
-        .note("tested on every pilot's distance per failure at each height"),
+        .note("tested on every pilot's failures per km at each height"),
     );
     let f = &n.fig18;
     out.push(Claim::new(
@@ -306,9 +316,9 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
                 &of_level(Level::Beginner, &|r| Some(r.trial_mean_m)),
             ),
             Part::greater(
-                "experts' distance per failure above beginners'",
-                &of_level(Level::Expert, &|r| Some(r.per_failure_m)),
-                &of_level(Level::Beginner, &|r| Some(r.per_failure_m)),
+                "beginners' failures per km above experts'",
+                &of_level(Level::Beginner, &|r| r.failures_per_km),
+                &of_level(Level::Expert, &|r| r.failures_per_km),
             ),
         ],
     ));
