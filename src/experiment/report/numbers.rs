@@ -387,19 +387,22 @@ pub(super) fn numbers(
     };
     let mut rows: Vec<PilotRow> = pilots
         .iter()
-        .map(|p| PilotRow {
-            pilot: p.pilot,
-            level: p.level,
-            controller: p.controller.name().into(),
-            roughness_dps: p.iterations.iter().map(|i| i.label_roughness_dps).collect(),
-            trial_mean_m: trials(p).mean,
-            per_failure_m: Counted::of(&p.tests.random_starts).per_failure_m,
-            failures_per_km: Counted::of(&p.tests.random_starts).failures_per_km(),
-            reaction_delay_s: p.profile.reaction_delay_s,
-            sight_range_m: p.profile.sight.range_m,
-            half_fov_deg: p.profile.sight.half_fov_deg,
-            side_offset_m: p.profile.strategy.side_offset_m,
-            aggressiveness: p.profile.strategy.aggressiveness,
+        .map(|p| {
+            let starts = Counted::of(&p.tests.random_starts);
+            PilotRow {
+                pilot: p.pilot,
+                level: p.level,
+                controller: p.controller.name().into(),
+                roughness_dps: p.iterations.iter().map(|i| i.label_roughness_dps).collect(),
+                trial_mean_m: trials(p).mean,
+                per_failure_m: starts.per_failure_m,
+                failures_per_km: starts.failures_per_km(),
+                reaction_delay_s: p.profile.reaction_delay_s,
+                sight_range_m: p.profile.sight.range_m,
+                half_fov_deg: p.profile.sight.half_fov_deg,
+                side_offset_m: p.profile.strategy.side_offset_m,
+                aggressiveness: p.profile.strategy.aggressiveness,
+            }
         })
         .collect();
     rows.sort_by_key(|r| r.pilot);

@@ -77,13 +77,15 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
     // The test flights' comparisons take one value per controller: its flights share the
     // controller (trials from one start nearly repeat each other), so they are not
     // independent samples of its group. Figs. 12 and 13 take the pilots' own rows.
-    let of_group = |group: &str, f: fn(&PilotRow) -> Option<f64>| -> Vec<f64> {
+    let of_rows = |keep: &dyn Fn(&PilotRow) -> bool, f: &dyn Fn(&PilotRow) -> Option<f64>| {
         n.pilots
             .iter()
-            .filter(|r| r.controller == group)
+            .filter(|r| keep(r))
             .filter_map(f)
-            .collect()
+            .collect::<Vec<f64>>()
     };
+    let of_group =
+        |group: &str, f: fn(&PilotRow) -> Option<f64>| of_rows(&|r| r.controller == group, &f);
     let trial_samples = |group: &str| of_group(group, |r| Some(r.trial_mean_m));
     let reach = scale.trial_steps as f32 * 0.2;
     let ceiling = (reach < 0.95 * n.test_map_length_m).then(|| {
@@ -287,13 +289,8 @@ pub(super) fn claims(n: &Numbers, pilots: &[&PilotResult]) -> Vec<Claim> {
             ),
         ],
     ));
-    let of_level = |level: Level, f: &dyn Fn(&PilotRow) -> Option<f64>| -> Vec<f64> {
-        n.pilots
-            .iter()
-            .filter(|r| r.level == level)
-            .filter_map(f)
-            .collect()
-    };
+    let of_level =
+        |level: Level, f: &dyn Fn(&PilotRow) -> Option<f64>| of_rows(&|r| r.level == level, f);
     let demo = |r: &PilotRow| r.roughness_dps.first().copied().flatten().map(f64::from);
     out.push(Claim::new(
         "experts-demonstrate-smoother",
