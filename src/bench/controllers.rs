@@ -194,8 +194,15 @@ pub fn bench_peer_training(python: &str, images: usize) -> Result<PeerTraining, 
 }
 
 /// Trains each network for one epoch of `images` synthetic images in minibatches of
-/// `batch_size` (candle's threads) and reports images per second.
+/// `batch_size` and reports images per second. It runs on a rayon pool of its own, as
+/// DAgger's retraining does (`threads::on_every_core`), so that the training's serial
+/// steps do not share the cores with rayon's workers.
 pub fn bench_training(images: usize, batch_size: usize) -> Result<TrainingThroughput, TrainError> {
+    crate::threads::on_every_core(|| train_each(images, batch_size))
+}
+
+/// `bench_training` on the current rayon pool.
+fn train_each(images: usize, batch_size: usize) -> Result<TrainingThroughput, TrainError> {
     let frames: Vec<Frame> = synthetic_frames()
         .iter()
         .map(input_frame)
