@@ -17,10 +17,13 @@ use candle_core::{
     CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Device, Layout, Result, Shape, Tensor, bail,
 };
 use candle_nn::{Conv2d, ConvTranspose2d, Module};
-use gemm::Parallelism;
 use rayon::prelude::*;
 
-use super::matmul::{View, ViewMut, product};
+use plane::{Geometry, Plane};
+use products::{Finish, conv_adjoint, conv_and_weight_grad, conv_forward, weight_grad};
+
+mod plane;
+mod products;
 
 /// Images per group whose weight gradients are summed on one thread.
 const GRAD_GROUP: usize = 8;
@@ -59,215 +62,6 @@ fn candle_layer(x: &Tensor, layer: &impl Module, relu: bool) -> Result<Tensor> {
     if relu { y.relu() } else { Ok(y) }
 }
 
-/// Stride, padding and kernel side of one layer.
-#[derive(Debug, Clone, Copy)]
-struct Geometry {
-    stride: usize,
-    pad: usize,
-    k: usize,
-}
-
-impl Geometry {
-    fn new(stride: usize, pad: usize, weight: &Tensor) -> Result<Self> {
-        let (_, _, k, k2) = weight.dims4()?;
-        if k != k2 || stride == 0 {
-            bail!("conv_ops: kernel {k}×{k2}, stride {stride}: square kernels, stride ≥ 1 only");
-        }
-        Ok(Self { stride, pad, k })
-    }
-
-    /// The convolution's output side for an input side `n`.
-    fn conv_out(&self, n: usize) -> Result<usize> {
-        match (n + 2 * self.pad).checked_sub(self.k) {
-            Some(d) => Ok(d / self.stride + 1),
-            None => bail!("conv_ops: input side {n} smaller than kernel {}", self.k),
-        }
-    }
-
-    /// The transposed convolution's output side for an input side `n`.
-    fn transposed_out(&self, n: usize) -> Result<usize> {
-        match ((n.max(1) - 1) * self.stride + self.k).checked_sub(2 * self.pad) {
-            Some(d) if d > 0 => Ok(d),
-            _ => bail!("conv_ops: transposed output of side {n} is empty"),
-        }
-    }
-}
-
-/// A convolution's spatial sizes: the image side (`c × h × w`) and the patch side
-/// (`oh × ow` positions).
-#[derive(Debug, Clone, Copy)]
-struct Plane {
-    g: Geometry,
-    c: usize,
-    h: usize,
-    w: usize,
-    oh: usize,
-    ow: usize,
-}
-
-impl Plane {
-    fn image_len(&self) -> usize {
-        self.c * self.h * self.w
-    }
-
-    fn rows(&self) -> usize {
-        self.c * self.g.k * self.g.k
-    }
-
-    fn positions(&self) -> usize {
-        self.oh * self.ow
-    }
-
-    /// For kernel offset `kj`: the outputs `lo..hi` (of `outs`) whose input
-    /// `o·stride + kj − pad` lies inside `0..side`, and the input of `lo`. Serves rows
-    /// and columns alike.
-    fn span(&self, kj: usize, outs: usize, side: usize) -> (usize, usize, usize) {
-        let s = self.g.stride;
-        let lo = self.g.pad.saturating_sub(kj).div_ceil(s);
-        let hi = match (side + self.g.pad).checked_sub(kj + 1) {
-            Some(last) => (last / s + 1).min(outs),
-            None => 0,
-        };
-        let lo = lo.min(hi);
-        (lo, hi, (lo * s + kj).saturating_sub(self.g.pad))
-    }
-
-    /// The side of one stride phase of the image: `ceil(h / s) × ceil(w / s)`.
-    fn phase_side(&self) -> (usize, usize) {
-        let s = self.g.stride;
-        (self.h.div_ceil(s), self.w.div_ceil(s))
-    }
-
-    /// For kernel offsets `ki`, `kj`: the outputs along each side whose input lies inside
-    /// the image (`span`), and where the first one's input lies in the phase planes:
-    /// `(rows, columns, offset of the first input)`, an output row `oy` then reading
-    /// `hi − lo` contiguous values from `offset + (oy − ylo)·phase width`.
-    fn tap(&self, ki: usize, kj: usize) -> ((usize, usize), (usize, usize), usize) {
-        let s = self.g.stride;
-        let (hp, wp) = self.phase_side();
-        let (ylo, yhi, iy) = self.span(ki, self.oh, self.h);
-        let (lo, hi, ix) = self.span(kj, self.ow, self.w);
-        let phase = (iy % s) * s + ix % s;
-        ((ylo, yhi), (lo, hi), (phase * hp + iy / s) * wp + ix / s)
-    }
-
-    /// One channel `plane` (`h × w`) split into its `stride²` phases (`phases`: phase
-    /// `ry·s + rx` holds the pixels at rows `ry + s·i`, columns `rx + s·j`), so that every
-    /// kernel offset reads contiguous runs.
-    fn split(&self, plane: &[f32], phases: &mut Vec<f32>) {
-        let s = self.g.stride;
-        let (hp, wp) = self.phase_side();
-        phases.resize(s * s * hp * wp, 0.0);
-        for (iy, line) in plane.chunks(self.w).enumerate() {
-            let at = |rx: usize| (((iy % s) * s + rx) * hp + iy / s) * wp;
-            if s == 2 {
-                let (even, odd) = phases[at(0)..at(1) + wp].split_at_mut(hp * wp);
-                for ((e, o), pair) in even.iter_mut().zip(odd.iter_mut()).zip(line.chunks(2)) {
-                    *e = pair[0];
-                    *o = pair.get(1).copied().unwrap_or(0.0);
-                }
-                continue;
-            }
-            for rx in 0..s {
-                let dst = &mut phases[at(rx)..][..wp];
-                for (d, v) in dst.iter_mut().zip(line.iter().skip(rx).step_by(s)) {
-                    *d = *v;
-                }
-            }
-        }
-    }
-
-    /// The inverse of `split`: `phases` written back into `plane`.
-    fn merge(&self, phases: &[f32], plane: &mut [f32]) {
-        let s = self.g.stride;
-        let (hp, wp) = self.phase_side();
-        for (iy, line) in plane.chunks_mut(self.w).enumerate() {
-            for rx in 0..s {
-                let src = &phases[(((iy % s) * s + rx) * hp + iy / s) * wp..][..wp];
-                for (d, v) in line.iter_mut().skip(rx).step_by(s).zip(src) {
-                    *d = *v;
-                }
-            }
-        }
-    }
-
-    /// `col` (`c·k·k × oh·ow`, rows `ld` apart) from one image `x` (`c × h × w`);
-    /// `phases` is scratch.
-    fn im2col(&self, x: &[f32], col: &mut [f32], ld: usize, phases: &mut Vec<f32>) {
-        let (k, n, ow) = (self.g.k, self.positions(), self.ow);
-        let wp = self.phase_side().1;
-        for c in 0..self.c {
-            self.split(&x[c * self.h * self.w..][..self.h * self.w], phases);
-            for ki in 0..k {
-                for kj in 0..k {
-                    let ((ylo, yhi), (lo, hi), start) = self.tap(ki, kj);
-                    let row = &mut col[((c * k + ki) * k + kj) * ld..][..n];
-                    row[..ylo * ow].fill(0.0);
-                    row[yhi * ow..].fill(0.0);
-                    for oy in ylo..yhi {
-                        let out = &mut row[oy * ow..][..ow];
-                        out[..lo].fill(0.0);
-                        out[hi..].fill(0.0);
-                        if lo < hi {
-                            let src = &phases[start + (oy - ylo) * wp..][..hi - lo];
-                            out[lo..hi].copy_from_slice(src);
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// Adds `col` (`c·k·k × oh·ow`, rows `ld` apart) back into one image `x` (`c × h × w`),
-    /// which it overwrites; `phases` is scratch.
-    fn col2im(&self, col: &[f32], ld: usize, x: &mut [f32], phases: &mut Vec<f32>) {
-        let (k, n, ow) = (self.g.k, self.positions(), self.ow);
-        let (hp, wp) = self.phase_side();
-        let s = self.g.stride;
-        for c in 0..self.c {
-            phases.clear();
-            phases.resize(s * s * hp * wp, 0.0);
-            for ki in 0..k {
-                for kj in 0..k {
-                    let ((ylo, yhi), (lo, hi), start) = self.tap(ki, kj);
-                    if lo == hi {
-                        continue;
-                    }
-                    let row = &col[((c * k + ki) * k + kj) * ld..][..n];
-                    for oy in ylo..yhi {
-                        let dst = &mut phases[start + (oy - ylo) * wp..][..hi - lo];
-                        for (d, v) in dst.iter_mut().zip(&row[oy * ow + lo..oy * ow + hi]) {
-                            *d += v;
-                        }
-                    }
-                }
-            }
-            self.merge(phases, &mut x[c * self.h * self.w..][..self.h * self.w]);
-        }
-    }
-}
-
-/// `dst ← dst·[accumulate] + lhs·rhs` into a row-major `dst` on the calling thread
-/// (the images are already spread over rayon's).
-fn matmul(
-    (m, n, k): (usize, usize, usize),
-    dst: &mut [f32],
-    lhs: View<f32>,
-    rhs: View<f32>,
-    accumulate: bool,
-) {
-    let dst = ViewMut::rows(dst, n);
-    product(
-        (m, n, k),
-        dst,
-        accumulate.then_some(1.0),
-        1.0,
-        lhs,
-        rhs,
-        Parallelism::None,
-    );
-}
-
 /// The contiguous f32 data of a custom op's argument.
 pub(super) fn data<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
     let CpuStorage::F32(v) = s else {
@@ -279,166 +73,6 @@ pub(super) fn data<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a 
     }
 }
 
-/// Images per product: enough that a layer with few positions still gives `gemm` a wide
-/// matrix (256 columns), at most `GRAD_GROUP`.
-fn group(pos: usize) -> usize {
-    (256 / pos.max(1)).clamp(1, GRAD_GROUP)
-}
-
-/// `m` images' `o × pos` maps (`block`, image after image) side by side as one
-/// `o × m·pos` matrix in `out`.
-fn gather(block: &[f32], m: usize, o: usize, pos: usize, out: &mut Vec<f32>) {
-    out.resize(o * m * pos, 0.0);
-    for j in 0..m {
-        for c in 0..o {
-            out[(c * m + j) * pos..][..pos].copy_from_slice(&block[(j * o + c) * pos..][..pos]);
-        }
-    }
-}
-
-/// `y_i = W · im2col(x_i)` for each image: the convolution, its input the plane's image.
-fn conv_forward(n: usize, p: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> {
-    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
-    let g = group(pos);
-    let mut y = vec![0.0; n * o * pos];
-    y.par_chunks_mut((g * o * pos).max(1))
-        .enumerate()
-        .for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(col, out, phases), (b, yb)| {
-                let m = yb.len() / (o * pos).max(1);
-                let ld = m * pos;
-                col.resize(rows * ld, 0.0);
-                for j in 0..m {
-                    p.im2col(
-                        &x[(b * g + j) * len..][..len],
-                        &mut col[j * pos..],
-                        ld,
-                        phases,
-                    );
-                }
-                if m == 1 {
-                    matmul(
-                        (o, pos, rows),
-                        yb,
-                        View::rows(w, rows),
-                        View::rows(col, pos),
-                        false,
-                    );
-                    return;
-                }
-                out.resize(o * ld, 0.0);
-                matmul(
-                    (o, ld, rows),
-                    out,
-                    View::rows(w, rows),
-                    View::rows(col, ld),
-                    false,
-                );
-                for j in 0..m {
-                    for c in 0..o {
-                        yb[(j * o + c) * pos..][..pos]
-                            .copy_from_slice(&out[(c * m + j) * pos..][..pos]);
-                    }
-                }
-            },
-        );
-    y
-}
-
-/// `x_i = col2im(Wᵀ · y_i)` for each `y_i` (`o × oh·ow`): the transposed convolution, its
-/// output the plane's image.
-fn conv_adjoint(n: usize, p: Plane, o: usize, y: &[f32], w: &[f32]) -> Vec<f32> {
-    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
-    let g = group(pos);
-    let mut x = vec![0.0; n * len];
-    x.par_chunks_mut((g * len).max(1))
-        .enumerate()
-        .for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(col, gathered, phases), (b, xb)| {
-                let m = xb.len() / len.max(1);
-                let ld = m * pos;
-                let yb = &y[b * g * o * pos..][..m * o * pos];
-                let rhs = if m == 1 {
-                    View::rows(yb, pos)
-                } else {
-                    gather(yb, m, o, pos, gathered);
-                    View::rows(gathered, ld)
-                };
-                col.resize(rows * ld, 0.0);
-                matmul((rows, ld, o), col, View::transposed(w, rows), rhs, false);
-                for j in 0..m {
-                    p.col2im(&col[j * pos..], ld, &mut xb[j * len..][..len], phases);
-                }
-            },
-        );
-    x
-}
-
-/// `Σ_i y_i · im2col(x_i)ᵀ` (`o × c·k·k`): the weight gradient of the convolution from
-/// images `x` and output gradients `y`, or of the transposed convolution with the roles
-/// of the two swapped. Summed per `GRAD_GROUP` images, then over the groups in order.
-fn weight_grad(n: usize, p: Plane, o: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
-    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
-    let g = group(pos);
-    let partials: Vec<Vec<f32>> = (0..n.div_ceil(GRAD_GROUP))
-        .into_par_iter()
-        .map(|b| {
-            let (start, end) = (b * GRAD_GROUP, ((b + 1) * GRAD_GROUP).min(n));
-            let (mut col, mut gathered, mut phases) = (Vec::new(), Vec::new(), Vec::new());
-            let mut dw = vec![0.0; o * rows];
-            for (k, first) in (start..end).step_by(g).enumerate() {
-                let m = g.min(end - first);
-                let ld = m * pos;
-                col.resize(rows * ld, 0.0);
-                for j in 0..m {
-                    p.im2col(
-                        &x[(first + j) * len..][..len],
-                        &mut col[j * pos..],
-                        ld,
-                        &mut phases,
-                    );
-                }
-                let yb = &y[first * o * pos..][..m * o * pos];
-                let lhs = if m == 1 {
-                    View::rows(yb, pos)
-                } else {
-                    gather(yb, m, o, pos, &mut gathered);
-                    View::rows(&gathered, ld)
-                };
-                matmul(
-                    (o, rows, ld),
-                    &mut dw,
-                    lhs,
-                    View::transposed(&col, ld),
-                    k > 0,
-                );
-            }
-            dw
-        })
-        .collect();
-    let mut parts = partials.into_iter();
-    let mut sum = parts.next().unwrap_or_else(|| vec![0.0; o * rows]);
-    for part in parts {
-        sum.iter_mut().zip(&part).for_each(|(s, v)| *s += v);
-    }
-    sum
-}
-
-/// `relu(y + bias)` in place for one image's `channels × positions` output, the ReLU only
-/// when `relu`.
-fn finish(y: &mut [f32], bias: &[f32], relu: bool) {
-    let pos = (y.len() / bias.len().max(1)).max(1);
-    for (row, &b) in y.chunks_mut(pos).zip(bias) {
-        if relu {
-            row.iter_mut().for_each(|v| *v = (*v + b).max(0.0));
-        } else {
-            row.iter_mut().for_each(|v| *v += b);
-        }
-    }
-}
-
 /// A convolution or a transposed one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Kind {
@@ -447,17 +81,6 @@ enum Kind {
     /// `weight: C × O × k × k`, input `C` channels, output `O`: the adjoint of the
     /// convolution with the same weight.
     Transposed,
-}
-
-impl Kind {
-    /// The op without bias over `n` images, on `plane` with `o` channels on the
-    /// convolution's output side.
-    fn product(self, n: usize, plane: Plane, o: usize, x: &[f32], w: &[f32]) -> Vec<f32> {
-        match self {
-            Kind::Conv => conv_forward(n, plane, o, x, w),
-            Kind::Transposed => conv_adjoint(n, plane, o, x, w),
-        }
-    }
 }
 
 /// For an op of `kind` on input `x` with weight `w`: the batch, the plane over the
@@ -548,14 +171,19 @@ impl CustomOp3 for Layer {
     ) -> Result<(CpuStorage, Shape)> {
         let (n, p, o, shape) = shapes(self.g, self.kind, l1, l2)?;
         let (x, w) = (data(s1, l1, "input")?, data(s2, l2, "weight")?);
-        let b = data(s3, l3, "bias")?;
+        let bias = data(s3, l3, "bias")?;
         let channels = shape.dims()[1];
-        if b.len() != channels {
-            bail!("conv_ops: {} biases for {channels} channels", b.len());
+        if bias.len() != channels {
+            bail!("conv_ops: {} biases for {channels} channels", bias.len());
         }
-        let mut y = self.kind.product(n, p, o, x, w);
-        y.par_chunks_mut((shape.elem_count() / n.max(1)).max(1))
-            .for_each(|yi| finish(yi, b, self.relu));
+        let finish = Some(Finish {
+            bias,
+            relu: self.relu,
+        });
+        let y = match self.kind {
+            Kind::Conv => conv_forward(n, p, o, (x, w), finish),
+            Kind::Transposed => conv_adjoint(n, p, o, (x, w), finish),
+        };
         Ok((CpuStorage::F32(y), shape))
     }
 
@@ -573,13 +201,11 @@ impl CustomOp3 for Layer {
         } else {
             grad
         };
-        let weight_grad = WeightGrad(self.g, w.dims4()?);
         let (dx, dw) = match self.kind {
             Kind::Conv => {
-                let input_grad = Product {
+                let input_grad = InputGrad {
                     g: self.g,
-                    kind: Kind::Transposed,
-                    out: Some(x.dims4()?),
+                    out: x.dims4()?,
                 };
                 // The network's input needs no gradient: skip the first layer's.
                 let dx = if x.track_op() {
@@ -587,18 +213,17 @@ impl CustomOp3 for Layer {
                 } else {
                     None
                 };
+                let weight_grad = WeightGrad(self.g, w.dims4()?);
                 (dx, x.apply_op2_no_bwd(&grad, &weight_grad)?)
             }
-            // The adjoint of the adjoint: the convolution with the same weight.
+            // The adjoint of the adjoint: the convolution with the same weight, its patch
+            // matrices (of the output gradient) shared with the weight gradient.
             Kind::Transposed => {
-                let input_grad = Product {
-                    g: self.g,
-                    kind: Kind::Conv,
-                    out: None,
-                };
+                let both = grad.apply_op3_no_bwd(w, x, &TransposedGrads(self.g))?;
+                let dx_len = x.elem_count();
                 (
-                    Some(grad.apply_op2_no_bwd(w, &input_grad)?),
-                    grad.apply_op2_no_bwd(x, &weight_grad)?,
+                    Some(both.narrow(0, 0, dx_len)?.reshape(x.shape())?),
+                    both.narrow(0, dx_len, w.elem_count())?.reshape(w.shape())?,
                 )
             }
         };
@@ -607,18 +232,17 @@ impl CustomOp3 for Layer {
     }
 }
 
-/// `(x, weight) → op(x)` without bias or backward pass: the layers' input gradients. `out`
-/// fixes a transposed product's output shape (a strided convolution's input side is not
-/// determined by its output's).
-struct Product {
+/// `(gradient, weight) → the transposed convolution of the gradient`, without bias or
+/// backward pass: a convolution's input gradient. `out` is its input's shape (a strided
+/// convolution's input side is not determined by its output's).
+struct InputGrad {
     g: Geometry,
-    kind: Kind,
-    out: Option<(usize, usize, usize, usize)>,
+    out: (usize, usize, usize, usize),
 }
 
-impl CustomOp2 for Product {
+impl CustomOp2 for InputGrad {
     fn name(&self) -> &'static str {
-        "rivernav-conv-product"
+        "rivernav-conv-input-grad"
     }
 
     fn cpu_fwd(
@@ -628,34 +252,61 @@ impl CustomOp2 for Product {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (x, w) = (data(s1, l1, "gradient")?, data(s2, l2, "weight")?);
-        match (self.kind, self.out) {
-            (Kind::Transposed, Some((n, c, h, wd))) => {
-                let (o, _, _, _) = l2.shape().dims4()?;
-                let (oh, ow) = (self.g.conv_out(h)?, self.g.conv_out(wd)?);
-                let p = Plane {
-                    g: self.g,
-                    c,
-                    h,
-                    w: wd,
-                    oh,
-                    ow,
-                };
-                if l1.shape().dims4()? != (n, o, oh, ow) {
-                    bail!(
-                        "conv_ops: gradient of shape {:?} for an input {:?}",
-                        l1.shape(),
-                        (n, c, h, wd)
-                    );
-                }
-                let dx = conv_adjoint(n, p, o, x, w);
-                Ok((CpuStorage::F32(dx), Shape::from((n, c, h, wd))))
-            }
-            (kind, _) => {
-                let (n, p, o, shape) = shapes(self.g, kind, l1, l2)?;
-                Ok((CpuStorage::F32(kind.product(n, p, o, x, w)), shape))
-            }
+        let (y, w) = (data(s1, l1, "gradient")?, data(s2, l2, "weight")?);
+        let (n, c, h, wd) = self.out;
+        let (o, _, _, _) = l2.shape().dims4()?;
+        let (oh, ow) = (self.g.conv_out(h)?, self.g.conv_out(wd)?);
+        let p = Plane {
+            g: self.g,
+            c,
+            h,
+            w: wd,
+            oh,
+            ow,
+        };
+        if l1.shape().dims4()? != (n, o, oh, ow) {
+            bail!(
+                "conv_ops: gradient of shape {:?} for an input {:?}",
+                l1.shape(),
+                self.out
+            );
         }
+        let dx = conv_adjoint(n, p, o, (y, w), None);
+        Ok((CpuStorage::F32(dx), Shape::from((n, c, h, wd))))
+    }
+}
+
+/// `(output gradient, weight, input) → [input gradient | weight gradient]`, flat: both
+/// gradients of a transposed convolution, from one patch matrix of the output gradient
+/// per image group.
+struct TransposedGrads(Geometry);
+
+impl CustomOp3 for TransposedGrads {
+    fn name(&self) -> &'static str {
+        "rivernav-conv-transpose2d-grads"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, p, o, dx_shape) = shapes(self.0, Kind::Conv, l1, l2)?;
+        if dx_shape != *l3.shape() {
+            bail!(
+                "conv_ops: gradient of shape {:?} for a transposed convolution's input {:?}",
+                l1.shape(),
+                l3.shape()
+            );
+        }
+        let (grad, w) = (data(s1, l1, "gradient")?, data(s2, l2, "weight")?);
+        let both = conv_and_weight_grad(n, p, o, (grad, w), data(s3, l3, "input")?);
+        let len = both.len();
+        Ok((CpuStorage::F32(both), Shape::from(len)))
     }
 }
 
@@ -735,8 +386,7 @@ impl CustomOp2 for ReluGrad {
 
 /// `(a: N × C × H × W, b: N × O × OH × OW) → O × C × k × k` where `b` lives on the output
 /// side of the convolution over `a`: the convolution's weight gradient (a the input, b the
-/// output gradient) and the transposed convolution's (a the output gradient, b the input).
-/// Holds the weight's shape, which it checks.
+/// output gradient). Holds the weight's shape, which it checks.
 struct WeightGrad(Geometry, (usize, usize, usize, usize));
 
 impl CustomOp2 for WeightGrad {

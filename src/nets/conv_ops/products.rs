@@ -1,0 +1,336 @@
+//! The batched products behind the ops: a convolution, its adjoint and the weight
+//! gradient, each image group on one of rayon's threads with `gemm` on the calling thread.
+//!
+//! Images go into products in groups of `group(positions)` from the first; weight
+//! gradients are summed per `GRAD_GROUP` images and then in order. Where those groups tile
+//! the blocks, one patch matrix per group serves two products with the same bits as two
+//! made apart.
+
+use gemm::Parallelism;
+use rayon::prelude::*;
+
+use super::GRAD_GROUP;
+use super::plane::Plane;
+use crate::nets::matmul::{View, ViewMut, product};
+
+/// A layer's bias, and whether a ReLU follows, applied to each image's output as soon as
+/// it is written.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Finish<'a> {
+    pub(super) bias: &'a [f32],
+    pub(super) relu: bool,
+}
+
+impl Finish<'_> {
+    /// `relu(y + bias)` in place for one image's `channels × positions` output.
+    fn apply(&self, y: &mut [f32]) {
+        let pos = (y.len() / self.bias.len().max(1)).max(1);
+        for (row, &b) in y.chunks_mut(pos).zip(self.bias) {
+            if self.relu {
+                row.iter_mut().for_each(|v| *v = (*v + b).max(0.0));
+            } else {
+                row.iter_mut().for_each(|v| *v += b);
+            }
+        }
+    }
+}
+
+/// `dst ← dst·[accumulate] + lhs·rhs` into a row-major `dst` on the calling thread
+/// (the images are already spread over rayon's).
+fn matmul(
+    (m, n, k): (usize, usize, usize),
+    dst: &mut [f32],
+    lhs: View<f32>,
+    rhs: View<f32>,
+    accumulate: bool,
+) {
+    let dst = ViewMut::rows(dst, n);
+    product(
+        (m, n, k),
+        dst,
+        accumulate.then_some(1.0),
+        1.0,
+        lhs,
+        rhs,
+        Parallelism::None,
+    );
+}
+
+/// Images per product: enough that a layer with few positions still gives `gemm` a wide
+/// matrix (256 columns), at most `GRAD_GROUP`.
+fn group(pos: usize) -> usize {
+    (256 / pos.max(1)).clamp(1, GRAD_GROUP)
+}
+
+/// Whether groups of `g` images tile the `GRAD_GROUP` blocks, so that the product's
+/// groups are the weight gradient's.
+fn tiles(g: usize) -> bool {
+    GRAD_GROUP.is_multiple_of(g)
+}
+
+/// `m` images' `o × pos` maps (`block`, image after image) side by side as one
+/// `o × m·pos` matrix in `out`.
+fn gather(block: &[f32], m: usize, o: usize, pos: usize, out: &mut Vec<f32>) {
+    out.resize(o * m * pos, 0.0);
+    for j in 0..m {
+        for c in 0..o {
+            out[(c * m + j) * pos..][..pos].copy_from_slice(&block[(j * o + c) * pos..][..pos]);
+        }
+    }
+}
+
+/// The patch matrix of `m` images `x` (image after image) into `col`: `c·k·k` rows of
+/// `m·pos`, the images side by side.
+fn patches(p: Plane, x: &[f32], m: usize, col: &mut Vec<f32>, phases: &mut Vec<f32>) {
+    let (pos, len) = (p.positions(), p.image_len());
+    let ld = m * pos;
+    col.resize(p.rows() * ld, 0.0);
+    for j in 0..m {
+        p.im2col(&x[j * len..][..len], &mut col[j * pos..], ld, phases);
+    }
+}
+
+/// `W · col` for one group of `m` images into their outputs `yb` (`m × o × pos`), each
+/// finished; `out` is scratch.
+fn forward_group(
+    p: Plane,
+    o: usize,
+    w: &[f32],
+    col: &[f32],
+    yb: &mut [f32],
+    out: &mut Vec<f32>,
+    finish: Option<Finish>,
+) {
+    let (rows, pos) = (p.rows(), p.positions());
+    let m = yb.len() / (o * pos).max(1);
+    let ld = m * pos;
+    let (lhs, rhs) = (View::rows(w, rows), View::rows(col, ld));
+    if m == 1 {
+        matmul((o, pos, rows), yb, lhs, rhs, false);
+    } else {
+        out.resize(o * ld, 0.0);
+        matmul((o, ld, rows), out, lhs, rhs, false);
+        for j in 0..m {
+            for c in 0..o {
+                yb[(j * o + c) * pos..][..pos].copy_from_slice(&out[(c * m + j) * pos..][..pos]);
+            }
+        }
+    }
+    if let Some(f) = finish {
+        yb.chunks_mut((o * pos).max(1)).for_each(|yi| f.apply(yi));
+    }
+}
+
+/// `dw ← dw·[accumulate] + y · colᵀ` for one group of `m` images' output-side maps `yb`
+/// (`m × o × pos`); `gathered` is scratch.
+fn grad_group(
+    p: Plane,
+    o: usize,
+    yb: &[f32],
+    col: &[f32],
+    dw: &mut [f32],
+    gathered: &mut Vec<f32>,
+    accumulate: bool,
+) {
+    let pos = p.positions();
+    let m = yb.len() / (o * pos).max(1);
+    let ld = m * pos;
+    let lhs = if m == 1 {
+        View::rows(yb, pos)
+    } else {
+        gather(yb, m, o, pos, gathered);
+        View::rows(gathered, ld)
+    };
+    matmul(
+        (o, p.rows(), ld),
+        dw,
+        lhs,
+        View::transposed(col, ld),
+        accumulate,
+    );
+}
+
+/// `y_i = W · im2col(x_i)` for each image, finished: the convolution, its input the
+/// plane's image.
+pub(super) fn conv_forward(
+    n: usize,
+    p: Plane,
+    o: usize,
+    (x, w): (&[f32], &[f32]),
+    finish: Option<Finish>,
+) -> Vec<f32> {
+    let (pos, len) = (p.positions(), p.image_len());
+    let g = group(pos);
+    let mut y = vec![0.0; n * o * pos];
+    y.par_chunks_mut((g * o * pos).max(1))
+        .enumerate()
+        .for_each_init(
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(col, out, phases), (b, yb)| {
+                let m = yb.len() / (o * pos).max(1);
+                patches(p, &x[b * g * len..], m, col, phases);
+                forward_group(p, o, w, col, yb, out, finish);
+            },
+        );
+    y
+}
+
+/// `x_i = col2im(Wᵀ · y_i)` for each `y_i` (`o × oh·ow`), finished: the transposed
+/// convolution, its output the plane's image.
+pub(super) fn conv_adjoint(
+    n: usize,
+    p: Plane,
+    o: usize,
+    (y, w): (&[f32], &[f32]),
+    finish: Option<Finish>,
+) -> Vec<f32> {
+    let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
+    let g = group(pos);
+    let mut x = vec![0.0; n * len];
+    x.par_chunks_mut((g * len).max(1))
+        .enumerate()
+        .for_each_init(
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(col, gathered, phases), (b, xb)| {
+                let m = xb.len() / len.max(1);
+                let ld = m * pos;
+                let yb = &y[b * g * o * pos..][..m * o * pos];
+                let rhs = if m == 1 {
+                    View::rows(yb, pos)
+                } else {
+                    gather(yb, m, o, pos, gathered);
+                    View::rows(gathered, ld)
+                };
+                col.resize(rows * ld, 0.0);
+                matmul((rows, ld, o), col, View::transposed(w, rows), rhs, false);
+                for (j, xi) in xb.chunks_mut(len.max(1)).enumerate() {
+                    p.col2im(&col[j * pos..], ld, xi, phases);
+                    if let Some(f) = finish {
+                        f.apply(xi);
+                    }
+                }
+            },
+        );
+    x
+}
+
+/// `Σ_i y_i · im2col(x_i)ᵀ` (`o × c·k·k`): the weight gradient of the convolution from
+/// images `x` and output gradients `y`, or of the transposed convolution with the roles
+/// of the two swapped. Summed per `GRAD_GROUP` images, then over the blocks in order.
+pub(super) fn weight_grad(n: usize, p: Plane, o: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
+    let (pos, len) = (p.positions(), p.image_len());
+    let g = group(pos);
+    let partials: Vec<Vec<f32>> = (0..n.div_ceil(GRAD_GROUP))
+        .into_par_iter()
+        .map(|b| {
+            let (start, end) = (b * GRAD_GROUP, ((b + 1) * GRAD_GROUP).min(n));
+            let (mut col, mut gathered, mut phases) = (Vec::new(), Vec::new(), Vec::new());
+            let mut dw = vec![0.0; o * p.rows()];
+            for (k, first) in (start..end).step_by(g).enumerate() {
+                let m = g.min(end - first);
+                patches(p, &x[first * len..], m, &mut col, &mut phases);
+                let yb = &y[first * o * pos..][..m * o * pos];
+                grad_group(p, o, yb, &col, &mut dw, &mut gathered, k > 0);
+            }
+            dw
+        })
+        .collect();
+    sum_in_order(partials, o * p.rows())
+}
+
+/// `[conv_forward | weight_grad]` in one vector: the convolution of `x` (the plane's
+/// images) with `w`, then the weight gradient from `x`'s patches and the output-side maps
+/// `y`, each group's patch matrix made once: a transposed convolution's input gradient and
+/// weight gradient from its output gradient `x` and its input `y`, the same bits as the
+/// two apart.
+pub(super) fn conv_and_weight_grad(
+    n: usize,
+    p: Plane,
+    o: usize,
+    (x, w): (&[f32], &[f32]),
+    y: &[f32],
+) -> Vec<f32> {
+    let (pos, len) = (p.positions(), p.image_len());
+    let g = group(pos);
+    if !tiles(g) {
+        let mut both = conv_forward(n, p, o, (x, w), None);
+        both.extend(weight_grad(n, p, o, x, y));
+        return both;
+    }
+    let mut both = vec![0.0; n * o * pos + o * p.rows()];
+    let (dx, tail) = both.split_at_mut(n * o * pos);
+    let partials: Vec<Vec<f32>> = dx
+        .par_chunks_mut((GRAD_GROUP * o * pos).max(1))
+        .enumerate()
+        .map(|(b, dxb)| {
+            let (mut col, mut out, mut gathered, mut phases) =
+                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            let mut dw = vec![0.0; o * p.rows()];
+            for (k, yb) in dxb.chunks_mut((g * o * pos).max(1)).enumerate() {
+                let first = b * GRAD_GROUP + k * g;
+                let m = yb.len() / (o * pos).max(1);
+                patches(p, &x[first * len..], m, &mut col, &mut phases);
+                forward_group(p, o, w, &col, yb, &mut out, None);
+                let ys = &y[first * o * pos..][..m * o * pos];
+                grad_group(p, o, ys, &col, &mut dw, &mut gathered, k > 0);
+            }
+            dw
+        })
+        .collect();
+    tail.copy_from_slice(&sum_in_order(partials, o * p.rows()));
+    both
+}
+
+/// The blocks' partial weight gradients summed in order (zeros of `len` for none).
+fn sum_in_order(partials: Vec<Vec<f32>>, len: usize) -> Vec<f32> {
+    let mut parts = partials.into_iter();
+    let mut sum = parts.next().unwrap_or_else(|| vec![0.0; len]);
+    for part in parts {
+        sum.iter_mut().zip(&part).for_each(|(s, v)| *s += v);
+    }
+    sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::plane::{Geometry, Plane};
+    use super::*;
+
+    /// Deterministic values in [-1, 1).
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n as u32)
+            .map(|i| ((i.wrapping_mul(2_654_435_761) ^ seed) >> 9) as f32 / (1 << 22) as f32 - 1.0)
+            .collect()
+    }
+
+    #[test]
+    fn one_patch_matrix_for_two_products_gives_the_same_bits_as_two() {
+        // (batch, in, out, side, kernel, stride, padding): one image per product, eight,
+        // four with a part group, and five, whose groups do not tile the blocks.
+        for (n, c, o, side, k, stride, pad) in [
+            (3, 3, 8, 32, 4, 2, 1),
+            (11, 4, 6, 8, 4, 2, 1),
+            (13, 3, 5, 16, 4, 2, 1),
+            (9, 5, 4, 7, 3, 1, 1),
+        ] {
+            let g = Geometry { stride, pad, k };
+            let side_out = g.conv_out(side).expect("fits");
+            let p = Plane {
+                g,
+                c,
+                h: side,
+                w: side,
+                oh: side_out,
+                ow: side_out,
+            };
+            let x = values(n * p.image_len(), 1);
+            let w = values(o * p.rows(), 2);
+            let dy = values(n * o * p.positions(), 3);
+            let y = conv_forward(n, p, o, (&x, &w), None);
+            let dw = weight_grad(n, p, o, &x, &dy);
+            let both = conv_and_weight_grad(n, p, o, (&x, &w), &dy);
+            assert_eq!(both[..y.len()], y[..]);
+            assert_eq!(both[y.len()..], dw[..]);
+        }
+    }
+}
