@@ -91,8 +91,8 @@ fn worlds(maps: &[String]) -> Result<Vec<(String, World)>, CloneError> {
 pub fn train_vae_on_views(
     options: &CloneOptions,
     on_views: &mut dyn FnMut(usize),
-    progress: &mut dyn FnMut(&Progress),
-    on_epoch: &mut dyn FnMut(&[EpochLoss]),
+    progress: &mut (dyn FnMut(&Progress) + Send),
+    on_epoch: &mut (dyn FnMut(&[EpochLoss]) + Send),
 ) -> Result<(String, Vec<EpochLoss>), CloneError> {
     let worlds = worlds(&options.maps)?;
     let mut camera = Camera::new(CameraParams::default())?;
@@ -127,17 +127,20 @@ pub fn train_vae_on_views(
         plateau: options.plateau,
         ..TrainConfig::default()
     };
-    let losses = train_vae(
-        &mut model,
-        &images,
-        &cfg,
-        progress,
-        &mut |m, meta, so_far| {
-            m.write(&options.out, meta)?;
-            on_epoch(so_far);
-            Ok(())
-        },
-    )?;
+    // The views are rendered; the training takes every core, as DAgger's retraining does.
+    let losses = crate::threads::on_every_core(|| {
+        train_vae(
+            &mut model,
+            &images,
+            &cfg,
+            progress,
+            &mut |m, meta, so_far| {
+                m.write(&options.out, meta)?;
+                on_epoch(so_far);
+                Ok(())
+            },
+        )
+    })?;
     let sha = model.save(&options.out)?;
     Ok((sha, losses))
 }
