@@ -99,6 +99,12 @@ impl Plane {
         ((ylo, yhi), (lo, hi), (phase * hp + iy / s) * wp + ix / s)
     }
 
+    /// `tap` for every kernel offset, row after row of the kernel.
+    fn taps(&self) -> Vec<Tap> {
+        let k = self.g.k;
+        (0..k * k).map(|t| self.tap(t / k, t % k)).collect()
+    }
+
     /// One channel `plane` (`h × w`) split into its `stride²` phases (`phases`: phase
     /// `ry·s + rx` holds the pixels at rows `ry + s·i`, columns `rx + s·j`), so that every
     /// kernel offset reads contiguous runs.
@@ -135,8 +141,21 @@ impl Plane {
         let s = self.g.stride;
         let (hp, wp) = self.phase_side();
         for (iy, line) in plane.chunks_mut(self.w).enumerate() {
+            let at = |rx: usize| (((iy % s) * s + rx) * hp + iy / s) * wp;
+            if s == 2 {
+                let (even, odd) = phases[at(0)..at(1) + wp].split_at(hp * wp);
+                let (pairs, rest) = line.as_chunks_mut::<2>();
+                let whole = pairs.len();
+                for ((pair, &a), &b) in pairs.iter_mut().zip(even).zip(odd) {
+                    *pair = [a, b];
+                }
+                if let [last] = rest {
+                    *last = even[whole];
+                }
+                continue;
+            }
             for rx in 0..s {
-                let src = &phases[(((iy % s) * s + rx) * hp + iy / s) * wp..][..wp];
+                let src = &phases[at(rx)..][..wp];
                 for (d, v) in line.iter_mut().skip(rx).step_by(s).zip(src) {
                     *d = *v;
                 }
@@ -148,7 +167,7 @@ impl Plane {
     /// `phases` is scratch.
     pub(super) fn im2col(&self, x: &[f32], col: &mut [f32], ld: usize, phases: &mut Vec<f32>) {
         let (k, n) = (self.g.k, self.positions());
-        let taps: Vec<_> = (0..k * k).map(|t| self.tap(t / k, t % k)).collect();
+        let taps = self.taps();
         for c in 0..self.c {
             self.split(&x[c * self.h * self.w..][..self.h * self.w], phases);
             for (t, &tap) in taps.iter().enumerate() {
@@ -190,21 +209,19 @@ impl Plane {
         let (k, n, ow) = (self.g.k, self.positions(), self.ow);
         let (hp, wp) = self.phase_side();
         let s = self.g.stride;
+        let taps = self.taps();
         for c in 0..self.c {
             phases.clear();
             phases.resize(s * s * hp * wp, 0.0);
-            for ki in 0..k {
-                for kj in 0..k {
-                    let ((ylo, yhi), (lo, hi), start) = self.tap(ki, kj);
-                    if lo == hi {
-                        continue;
-                    }
-                    let row = &col[((c * k + ki) * k + kj) * ld..][..n];
-                    for oy in ylo..yhi {
-                        let dst = &mut phases[start + (oy - ylo) * wp..][..hi - lo];
-                        for (d, v) in dst.iter_mut().zip(&row[oy * ow + lo..oy * ow + hi]) {
-                            *d += v;
-                        }
+            for (t, &((ylo, yhi), (lo, hi), start)) in taps.iter().enumerate() {
+                if lo == hi {
+                    continue;
+                }
+                let row = &col[(c * k * k + t) * ld..][..n];
+                for oy in ylo..yhi {
+                    let dst = &mut phases[start + (oy - ylo) * wp..][..hi - lo];
+                    for (d, v) in dst.iter_mut().zip(&row[oy * ow + lo..oy * ow + hi]) {
+                        *d += v;
                     }
                 }
             }
