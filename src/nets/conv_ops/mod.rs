@@ -8,8 +8,9 @@
 //! transposed convolution's `in × out × k × k`. Kernels are square, without dilation or
 //! groups. A transposed convolution is the adjoint of the convolution with the same
 //! weight, stride and padding, so each op's input gradient is the other op, and both
-//! weight gradients are one kernel (`WeightGrad`). Layers with few positions take several
-//! images into one product. Weight gradients are summed over fixed groups of images and
+//! weight gradients are one product (`weight_grad`); a transposed convolution's two
+//! gradients share the patch matrices of its output gradient. Layers with few positions
+//! take several images into one product. Weight gradients are summed over fixed groups of images and
 //! then in order, so they do not depend on the number of threads.
 
 use candle_core::backend::BackendStorage;
@@ -568,5 +569,36 @@ mod tests {
         };
         assert_eq!(grad(1)?, grad(3)?);
         Ok(())
+    }
+
+    #[test]
+    fn one_patch_matrix_for_two_products_gives_the_same_bits_as_two() {
+        // (batch, in, out, side, kernel, stride, padding): one image per product, eight,
+        // four with a part group, and five, whose groups do not tile the blocks.
+        for (n, c, o, side, k, stride, pad) in [
+            (3, 3, 8, 32, 4, 2, 1),
+            (11, 4, 6, 8, 4, 2, 1),
+            (13, 3, 5, 16, 4, 2, 1),
+            (9, 5, 4, 7, 3, 1, 1),
+        ] {
+            let g = Geometry { stride, pad, k };
+            let side_out = g.conv_out(side).expect("fits");
+            let p = Plane {
+                g,
+                c,
+                h: side,
+                w: side,
+                oh: side_out,
+                ow: side_out,
+            };
+            let x = values(n * p.image_len(), 1);
+            let w = values(o * p.rows(), 2);
+            let dy = values(n * o * p.positions(), 3);
+            let y = conv_forward(n, p, o, (&x, &w), None);
+            let dw = weight_grad(n, p, o, &x, &dy);
+            let both = conv_and_weight_grad(n, p, o, (&x, &w), &dy);
+            assert_eq!(both[..y.len()], y[..]);
+            assert_eq!(both[y.len()..], dw[..]);
+        }
     }
 }

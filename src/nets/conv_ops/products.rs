@@ -68,15 +68,25 @@ fn tiles(g: usize) -> bool {
     GRAD_GROUP.is_multiple_of(g)
 }
 
-/// `m` images' `o × pos` maps (`block`, image after image) side by side as one
-/// `o × m·pos` matrix in `out`.
-fn gather(block: &[f32], m: usize, o: usize, pos: usize, out: &mut Vec<f32>) {
+/// `m` images' `o × pos` maps (`block`, image after image) as one `o × m·pos` matrix, the
+/// images side by side: the block itself for one image, else gathered into `out`.
+fn side_by_side<'a>(
+    block: &'a [f32],
+    m: usize,
+    o: usize,
+    pos: usize,
+    out: &'a mut Vec<f32>,
+) -> View<'a, f32> {
+    if m == 1 {
+        return View::rows(block, pos);
+    }
     out.resize(o * m * pos, 0.0);
     for j in 0..m {
         for c in 0..o {
             out[(c * m + j) * pos..][..pos].copy_from_slice(&block[(j * o + c) * pos..][..pos]);
         }
     }
+    View::rows(out, m * pos)
 }
 
 /// The patch matrix of `m` images `x` (image after image) into `col`: `c·k·k` rows of
@@ -135,12 +145,7 @@ fn grad_group(
     let pos = p.positions();
     let m = yb.len() / (o * pos).max(1);
     let ld = m * pos;
-    let lhs = if m == 1 {
-        View::rows(yb, pos)
-    } else {
-        gather(yb, m, o, pos, gathered);
-        View::rows(gathered, ld)
-    };
+    let lhs = side_by_side(yb, m, o, pos, gathered);
     matmul(
         (o, p.rows(), ld),
         dw,
@@ -195,12 +200,7 @@ pub(super) fn conv_adjoint(
                 let m = xb.len() / len.max(1);
                 let ld = m * pos;
                 let yb = &y[b * g * o * pos..][..m * o * pos];
-                let rhs = if m == 1 {
-                    View::rows(yb, pos)
-                } else {
-                    gather(yb, m, o, pos, gathered);
-                    View::rows(gathered, ld)
-                };
+                let rhs = side_by_side(yb, m, o, pos, gathered);
                 col.resize(rows * ld, 0.0);
                 matmul((rows, ld, o), col, View::transposed(w, rows), rhs, false);
                 for (j, xi) in xb.chunks_mut(len.max(1)).enumerate() {
@@ -218,22 +218,9 @@ pub(super) fn conv_adjoint(
 /// images `x` and output gradients `y`, or of the transposed convolution with the roles
 /// of the two swapped. Summed per `GRAD_GROUP` images, then over the blocks in order.
 pub(super) fn weight_grad(n: usize, p: Plane, o: usize, x: &[f32], y: &[f32]) -> Vec<f32> {
-    let (pos, len) = (p.positions(), p.image_len());
-    let g = group(pos);
     let partials: Vec<Vec<f32>> = (0..n.div_ceil(GRAD_GROUP))
         .into_par_iter()
-        .map(|b| {
-            let (start, end) = (b * GRAD_GROUP, ((b + 1) * GRAD_GROUP).min(n));
-            let (mut col, mut gathered, mut phases) = (Vec::new(), Vec::new(), Vec::new());
-            let mut dw = vec![0.0; o * p.rows()];
-            for (k, first) in (start..end).step_by(g).enumerate() {
-                let m = g.min(end - first);
-                patches(p, &x[first * len..], m, &mut col, &mut phases);
-                let yb = &y[first * o * pos..][..m * o * pos];
-                grad_group(p, o, yb, &col, &mut dw, &mut gathered, k > 0);
-            }
-            dw
-        })
+        .map(|b| block_grad(n, p, o, (x, y), b, None))
         .collect();
     sum_in_order(partials, o * p.rows())
 }
@@ -250,9 +237,8 @@ pub(super) fn conv_and_weight_grad(
     (x, w): (&[f32], &[f32]),
     y: &[f32],
 ) -> Vec<f32> {
-    let (pos, len) = (p.positions(), p.image_len());
-    let g = group(pos);
-    if !tiles(g) {
+    let pos = p.positions();
+    if !tiles(group(pos)) {
         let mut both = conv_forward(n, p, o, (x, w), None);
         both.extend(weight_grad(n, p, o, x, y));
         return both;
@@ -262,23 +248,40 @@ pub(super) fn conv_and_weight_grad(
     let partials: Vec<Vec<f32>> = dx
         .par_chunks_mut((GRAD_GROUP * o * pos).max(1))
         .enumerate()
-        .map(|(b, dxb)| {
-            let (mut col, mut out, mut gathered, mut phases) =
-                (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            let mut dw = vec![0.0; o * p.rows()];
-            for (k, yb) in dxb.chunks_mut((g * o * pos).max(1)).enumerate() {
-                let first = b * GRAD_GROUP + k * g;
-                let m = yb.len() / (o * pos).max(1);
-                patches(p, &x[first * len..], m, &mut col, &mut phases);
-                forward_group(p, o, w, &col, yb, &mut out, None);
-                let ys = &y[first * o * pos..][..m * o * pos];
-                grad_group(p, o, ys, &col, &mut dw, &mut gathered, k > 0);
-            }
-            dw
-        })
+        .map(|(b, dxb)| block_grad(n, p, o, (x, y), b, Some((w, dxb))))
         .collect();
     tail.copy_from_slice(&sum_in_order(partials, o * p.rows()));
     both
+}
+
+/// Block `b`'s part of `weight_grad` (its `GRAD_GROUP` images from `b·GRAD_GROUP`, in
+/// groups of `group(positions)`), and with `forward = (w, outputs)` also the convolution
+/// of the block's images with `w` into the block's outputs, from the same patch matrices.
+fn block_grad(
+    n: usize,
+    p: Plane,
+    o: usize,
+    (x, y): (&[f32], &[f32]),
+    b: usize,
+    mut forward: Option<(&[f32], &mut [f32])>,
+) -> Vec<f32> {
+    let (pos, len) = (p.positions(), p.image_len());
+    let g = group(pos);
+    let (start, end) = (b * GRAD_GROUP, ((b + 1) * GRAD_GROUP).min(n));
+    let (mut col, mut out, mut gathered, mut phases) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut dw = vec![0.0; o * p.rows()];
+    for (k, first) in (start..end).step_by(g).enumerate() {
+        let m = g.min(end - first);
+        patches(p, &x[first * len..], m, &mut col, &mut phases);
+        if let Some((w, outputs)) = forward.as_mut() {
+            let yb = &mut outputs[(first - start) * o * pos..][..m * o * pos];
+            forward_group(p, o, w, &col, yb, &mut out, None);
+        }
+        let yb = &y[first * o * pos..][..m * o * pos];
+        grad_group(p, o, yb, &col, &mut dw, &mut gathered, k > 0);
+    }
+    dw
 }
 
 /// The blocks' partial weight gradients summed in order (zeros of `len` for none).
@@ -289,48 +292,4 @@ fn sum_in_order(partials: Vec<Vec<f32>>, len: usize) -> Vec<f32> {
         sum.iter_mut().zip(&part).for_each(|(s, v)| *s += v);
     }
     sum
-}
-
-#[cfg(test)]
-mod tests {
-    use super::super::plane::{Geometry, Plane};
-    use super::*;
-
-    /// Deterministic values in [-1, 1).
-    fn values(n: usize, seed: u32) -> Vec<f32> {
-        (0..n as u32)
-            .map(|i| ((i.wrapping_mul(2_654_435_761) ^ seed) >> 9) as f32 / (1 << 22) as f32 - 1.0)
-            .collect()
-    }
-
-    #[test]
-    fn one_patch_matrix_for_two_products_gives_the_same_bits_as_two() {
-        // (batch, in, out, side, kernel, stride, padding): one image per product, eight,
-        // four with a part group, and five, whose groups do not tile the blocks.
-        for (n, c, o, side, k, stride, pad) in [
-            (3, 3, 8, 32, 4, 2, 1),
-            (11, 4, 6, 8, 4, 2, 1),
-            (13, 3, 5, 16, 4, 2, 1),
-            (9, 5, 4, 7, 3, 1, 1),
-        ] {
-            let g = Geometry { stride, pad, k };
-            let side_out = g.conv_out(side).expect("fits");
-            let p = Plane {
-                g,
-                c,
-                h: side,
-                w: side,
-                oh: side_out,
-                ow: side_out,
-            };
-            let x = values(n * p.image_len(), 1);
-            let w = values(o * p.rows(), 2);
-            let dy = values(n * o * p.positions(), 3);
-            let y = conv_forward(n, p, o, (&x, &w), None);
-            let dw = weight_grad(n, p, o, &x, &dy);
-            let both = conv_and_weight_grad(n, p, o, (&x, &w), &dy);
-            assert_eq!(both[..y.len()], y[..]);
-            assert_eq!(both[y.len()..], dw[..]);
-        }
-    }
 }
