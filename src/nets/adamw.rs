@@ -7,6 +7,7 @@ use std::cell::RefCell;
 use candle_core::backprop::GradStore;
 use candle_core::{CpuStorage, InplaceOp2, Layout, Result, Var, bail};
 use candle_nn::{Optimizer, ParamsAdamW};
+use rayon::prelude::*;
 
 use super::conv_ops::data;
 
@@ -101,6 +102,23 @@ struct Constants {
     lr: f32,
 }
 
+impl Constants {
+    /// The step for the weights `w`, their moments `m`, `v` and gradients `g`.
+    fn apply(&self, w: &mut [f32], m: &mut [f32], v: &mut [f32], g: &[f32]) {
+        let c = self;
+        // Each line is one of candle-nn's tensor ops; `x * s + 0.0` is its `affine`.
+        for (((w, m), v), &g) in w.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
+            *m = (*m * c.beta1 + 0.0) + (g * c.one_minus_beta1 + 0.0);
+            *v = (*v * c.beta2 + 0.0) + ((g * g) * c.one_minus_beta2 + 0.0);
+            let m_hat = *m * c.scale_m + 0.0;
+            let v_hat = *v * c.scale_v + 0.0;
+            let decayed = *w * c.decay + 0.0;
+            let adjusted = m_hat / (v_hat.sqrt() * 1.0 + c.eps);
+            *w = decayed - (adjusted * c.lr + 0.0);
+        }
+    }
+}
+
 /// The update of one variable (the destination) from its gradient (the source), its
 /// moments updated alongside.
 struct Update<'a> {
@@ -139,16 +157,14 @@ impl InplaceOp2 for Update<'_> {
             );
         }
         let c = self.step;
-        // Each line is one of candle-nn's tensor ops; `x * s + 0.0` is its `affine`.
-        for (((w, m), v), &g) in theta.iter_mut().zip(m.iter_mut()).zip(v.iter_mut()).zip(g) {
-            *m = (*m * c.beta1 + 0.0) + (g * c.one_minus_beta1 + 0.0);
-            *v = (*v * c.beta2 + 0.0) + ((g * g) * c.one_minus_beta2 + 0.0);
-            let m_hat = *m * c.scale_m + 0.0;
-            let v_hat = *v * c.scale_v + 0.0;
-            let decayed = *w * c.decay + 0.0;
-            let adjusted = m_hat / (v_hat.sqrt() * 1.0 + c.eps);
-            *w = decayed - (adjusted * c.lr + 0.0);
-        }
+        // Each value on its own, so the chunks run on rayon's threads.
+        const CHUNK: usize = 1 << 12;
+        theta
+            .par_chunks_mut(CHUNK)
+            .zip(m.par_chunks_mut(CHUNK))
+            .zip(v.par_chunks_mut(CHUNK))
+            .zip(g.par_chunks(CHUNK))
+            .for_each(|(((w, m), v), g)| c.apply(w, m, v, g));
         Ok(())
     }
 }

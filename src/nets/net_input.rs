@@ -3,6 +3,7 @@
 //! (`camera::network_input`), each byte divided by 255, so values lie in [0, 1].
 
 use candle_core::{Device, Result, Tensor};
+use rayon::prelude::*;
 
 use crate::camera::{NETWORK_INPUT_PX, network_input};
 
@@ -24,20 +25,16 @@ pub fn input_frame(frame: &Frame) -> Frame {
     }
 }
 
-/// Appends the 64×64 RGB8 `image` to `out`, channels first (3 planes of 64×64), in [0, 1].
-/// `image` must be 64×64 (see `input_frame`).
-pub(crate) fn push_chw(image: &Frame, out: &mut Vec<f32>) {
+/// Writes the 64×64 RGB8 `image` into `out` channels first (3 planes of 64×64) in [0, 1].
+/// `image` must be 64×64 (see `input_frame`), `out` must hold `3 × 64 × 64` values.
+pub(crate) fn write_chw(image: &Frame, out: &mut [f32]) {
     let n = INPUT_PX * INPUT_PX;
-    for c in 0..3 {
-        out.extend(
-            image
-                .rgb
-                .iter()
-                .skip(c)
-                .step_by(3)
-                .take(n)
-                .map(|&v| f32::from(v) / 255.0),
-        );
+    let (r, rest) = out.split_at_mut(n);
+    let (g, b) = rest.split_at_mut(n);
+    for (((px, r), g), b) in image.rgb.chunks_exact(3).zip(r).zip(g).zip(b) {
+        *r = f32::from(px[0]) / 255.0;
+        *g = f32::from(px[1]) / 255.0;
+        *b = f32::from(px[2]) / 255.0;
     }
 }
 
@@ -49,17 +46,21 @@ pub fn to_input(frame: &Frame) -> Result<Tensor> {
 
 /// The network input for `frames[i]` for each `i` in `indices`: `N × 3 × 64 × 64`.
 pub(crate) fn to_batch(frames: &[Frame], indices: &[usize]) -> Result<Tensor> {
-    let mut data = Vec::with_capacity(indices.len() * 3 * INPUT_PX * INPUT_PX);
-    for &i in indices {
-        let frame = frames
-            .get(i)
-            .ok_or_else(|| candle_core::Error::Msg(format!("no image {i} in the batch")))?;
-        if frame.width as usize == INPUT_PX && frame.height as usize == INPUT_PX {
-            push_chw(frame, &mut data);
-        } else {
-            push_chw(&network_input(frame), &mut data);
-        }
-    }
+    let len = 3 * INPUT_PX * INPUT_PX;
+    let mut data = vec![0.0; indices.len() * len];
+    data.par_chunks_mut(len)
+        .zip(indices)
+        .try_for_each(|(out, &i)| {
+            let frame = frames
+                .get(i)
+                .ok_or_else(|| candle_core::Error::Msg(format!("no image {i} in the batch")))?;
+            if frame.width as usize == INPUT_PX && frame.height as usize == INPUT_PX {
+                write_chw(frame, out);
+            } else {
+                write_chw(&network_input(frame), out);
+            }
+            Ok::<(), candle_core::Error>(())
+        })?;
     Tensor::from_vec(data, (indices.len(), 3, INPUT_PX, INPUT_PX), &Device::Cpu)
 }
 

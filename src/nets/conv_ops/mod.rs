@@ -371,16 +371,12 @@ impl CustomOp2 for ReluGrad {
                 r.len()
             );
         }
-        let mut out = g.to_vec();
-        out.par_chunks_mut(1 << 14)
-            .zip(r.par_chunks(1 << 14))
-            .for_each(|(o, r)| {
-                o.iter_mut().zip(r).for_each(|(o, &r)| {
-                    if r <= 0.0 {
-                        *o = 0.0;
-                    }
-                })
-            });
+        let out: Vec<f32> = g
+            .par_iter()
+            .zip(r)
+            .with_min_len(1 << 12)
+            .map(|(&g, &r)| if r <= 0.0 { 0.0 } else { g })
+            .collect();
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }

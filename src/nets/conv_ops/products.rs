@@ -6,6 +6,8 @@
 //! the blocks, one patch matrix per group serves two products with the same bits as two
 //! made apart.
 
+use std::mem::MaybeUninit;
+
 use gemm::Parallelism;
 use rayon::prelude::*;
 
@@ -166,17 +168,16 @@ pub(super) fn conv_forward(
 ) -> Vec<f32> {
     let (pos, len) = (p.positions(), p.image_len());
     let g = group(pos);
-    let mut y = vec![0.0; n * o * pos];
-    y.par_chunks_mut((g * o * pos).max(1))
-        .enumerate()
-        .for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(col, out, phases), (b, yb)| {
-                let m = yb.len() / (o * pos).max(1);
-                patches(p, &x[b * g * len..], m, col, phases);
-                forward_group(p, o, w, col, yb, out, finish);
-            },
-        );
+    let (y, _) = made_in_chunks(
+        (n * o * pos, 0),
+        g * o * pos,
+        || (Vec::new(), Vec::new(), Vec::new()),
+        |(col, out, phases), b, yb| {
+            let m = yb.len() / (o * pos).max(1);
+            patches(p, &x[b * g * len..], m, col, phases);
+            forward_group(p, o, w, col, yb, out, finish);
+        },
+    );
     y
 }
 
@@ -191,26 +192,25 @@ pub(super) fn conv_adjoint(
 ) -> Vec<f32> {
     let (rows, pos, len) = (p.rows(), p.positions(), p.image_len());
     let g = group(pos);
-    let mut x = vec![0.0; n * len];
-    x.par_chunks_mut((g * len).max(1))
-        .enumerate()
-        .for_each_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(col, gathered, phases), (b, xb)| {
-                let m = xb.len() / len.max(1);
-                let ld = m * pos;
-                let yb = &y[b * g * o * pos..][..m * o * pos];
-                let rhs = side_by_side(yb, m, o, pos, gathered);
-                col.resize(rows * ld, 0.0);
-                matmul((rows, ld, o), col, View::transposed(w, rows), rhs, false);
-                for (j, xi) in xb.chunks_mut(len.max(1)).enumerate() {
-                    p.col2im(&col[j * pos..], ld, xi, phases);
-                    if let Some(f) = finish {
-                        f.apply(xi);
-                    }
+    let (x, _) = made_in_chunks(
+        (n * len, 0),
+        g * len,
+        || (Vec::new(), Vec::new(), Vec::new()),
+        |(col, gathered, phases), b, xb| {
+            let m = xb.len() / len.max(1);
+            let ld = m * pos;
+            let yb = &y[b * g * o * pos..][..m * o * pos];
+            let rhs = side_by_side(yb, m, o, pos, gathered);
+            col.resize(rows * ld, 0.0);
+            matmul((rows, ld, o), col, View::transposed(w, rows), rhs, false);
+            for (j, xi) in xb.chunks_mut(len.max(1)).enumerate() {
+                p.col2im(&col[j * pos..], ld, xi, phases);
+                if let Some(f) = finish {
+                    f.apply(xi);
                 }
-            },
-        );
+            }
+        },
+    );
     x
 }
 
@@ -243,14 +243,13 @@ pub(super) fn conv_and_weight_grad(
         both.extend(weight_grad(n, p, o, x, y));
         return both;
     }
-    let mut both = vec![0.0; n * o * pos + o * p.rows()];
-    let (dx, tail) = both.split_at_mut(n * o * pos);
-    let partials: Vec<Vec<f32>> = dx
-        .par_chunks_mut((GRAD_GROUP * o * pos).max(1))
-        .enumerate()
-        .map(|(b, dxb)| block_grad(n, p, o, (x, y), b, Some((w, dxb))))
-        .collect();
-    tail.copy_from_slice(&sum_in_order(partials, o * p.rows()));
+    let (mut both, partials) = made_in_chunks(
+        (n * o * pos, o * p.rows()),
+        GRAD_GROUP * o * pos,
+        || (),
+        |(), b, dxb| block_grad(n, p, o, (x, y), b, Some((w, dxb))),
+    );
+    both.extend_from_slice(&sum_in_order(partials, o * p.rows()));
     both
 }
 
@@ -282,6 +281,33 @@ fn block_grad(
         grad_group(p, o, yb, &col, &mut dw, &mut gathered, k > 0);
     }
     dw
+}
+
+/// The first `len` values of a vector with room for `spare` more, made on rayon's threads
+/// in chunks of `chunk`: each thread zeroes a chunk, then hands it to `f` with its index
+/// and the thread's scratch from `init`, so that the zeroing, and the first touch of
+/// fresh pages, runs beside the work rather than on one thread before it. Also returns
+/// `f`'s results in chunk order.
+fn made_in_chunks<S, R: Send>(
+    (len, spare): (usize, usize),
+    chunk: usize,
+    init: impl Fn() -> S + Sync + Send,
+    f: impl Fn(&mut S, usize, &mut [f32]) -> R + Sync + Send,
+) -> (Vec<f32>, Vec<R>) {
+    let mut v = Vec::with_capacity(len + spare);
+    let results = v.spare_capacity_mut()[..len]
+        .par_chunks_mut(chunk.max(1))
+        .enumerate()
+        .map_init(init, |s, (b, c)| {
+            c.fill(MaybeUninit::new(0.0));
+            // SAFETY: every value of the chunk was written just above.
+            f(s, b, unsafe { c.assume_init_mut() })
+        })
+        .collect();
+    // SAFETY: the chunks cover the first `len` values and each was written above; had `f`
+    // panicked, the unwinding would have passed this line and left the vector empty.
+    unsafe { v.set_len(len) };
+    (v, results)
 }
 
 /// The blocks' partial weight gradients summed in order (zeros of `len` for none).
