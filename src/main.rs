@@ -5,8 +5,11 @@ mod cli;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
-    // SAFETY: the first statement of `main`; no other thread exists yet.
-    unsafe { rivernav::camera::prefer_more_lavapipe_threads() };
+    // SAFETY: the first statements of `main`; no other thread exists yet.
+    unsafe {
+        rivernav::camera::prefer_more_lavapipe_threads();
+        rivernav::threads::let_candles_workers_sleep_sooner();
+    }
     rivernav::memory::keep_freed_memory();
     let args = cli::Args::parse();
     match cli::run(args) {

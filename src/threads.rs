@@ -26,6 +26,28 @@ pub fn on_every_core<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     }
 }
 
+/// Times candle's own CPU workers (its barrier pool, beside rayon's threads) spin after
+/// each elementwise op before they sleep, where `CANDLE_BARRIER_POOL_SPIN_LIMIT` is unset.
+const CANDLE_SPIN_LIMIT: &str = "200";
+
+/// Lets candle's own worker threads sleep a few microseconds after each elementwise op
+/// instead of spinning 25,000 times (candle's default, about a millisecond) on a core
+/// that rayon's threads are working on: between the ops of a training step they took a
+/// share of both cores. On 2 cores the β-VAE then trained 1.2× as fast, in alternating
+/// runs of `bench controllers` (docs/performance.md). Nothing changes where the variable
+/// is set already.
+///
+/// # Safety
+/// It changes the process environment, so no other thread may be running: call it first
+/// thing in `main`.
+pub unsafe fn let_candles_workers_sleep_sooner() {
+    const VAR: &str = "CANDLE_BARRIER_POOL_SPIN_LIMIT";
+    if std::env::var_os(VAR).is_none() {
+        // SAFETY: the caller guarantees that this is the only thread.
+        unsafe { std::env::set_var(VAR, CANDLE_SPIN_LIMIT) };
+    }
+}
+
 /// Lowers the calling thread's scheduling priority to `nice` (threads it starts later
 /// inherit it), so that it takes the CPU that the renderer and the control loop leave idle
 /// instead of slowing them. Best effort: nothing happens where the call is unavailable or
