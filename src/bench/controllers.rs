@@ -11,9 +11,9 @@ use serde::{Deserialize, Serialize};
 use crate::cpu::Cpu;
 use crate::features::FeatureExtractor;
 use crate::nets::{
-    BetaVae, MlpHead, MlpHeadConfig, Model, OnnxError, OnnxModel, ResNet8, ResNet8Config,
-    TrainConfig, TrainError, VaeConfig, input_frame, to_input, train_e2e, train_head, train_vae,
-    write_onnx,
+    BetaVae, EpochLoss, MlpHead, MlpHeadConfig, Model, OnnxError, OnnxModel, ResNet8,
+    ResNet8Config, TrainConfig, TrainError, VaeConfig, input_frame, to_input, train_e2e,
+    train_head, train_vae, write_onnx,
 };
 use crate::observation::{Frame, Observation, synthetic_frames};
 use crate::policy::{Controller, ControllerError, ControllerKind, network_as_onnx};
@@ -106,14 +106,14 @@ fn bench_candle_ms(iterations: usize) -> candle_core::Result<(BenchStats, BenchS
     Ok((e2e, vae_mlp))
 }
 
-/// Training speed, images per second, each network trained one epoch on synthetic images.
+/// Training speed, images per second over the second of two epochs on synthetic images.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TrainingThroughput {
     /// The β-VAE (encoder and decoder).
     pub vae_images_per_s: f64,
     /// The ResNet-8.
     pub e2e_images_per_s: f64,
-    /// The MLP head, latents computed once included.
+    /// The MLP head, on latents encoded before its epochs.
     pub head_images_per_s: f64,
 }
 
@@ -193,10 +193,11 @@ pub fn bench_peer_training(python: &str, images: usize) -> Result<PeerTraining, 
     }
 }
 
-/// Trains each network for one epoch of `images` synthetic images in minibatches of
-/// `batch_size` and reports images per second. It runs on a rayon pool of its own, as
-/// DAgger's retraining does (`threads::on_every_core`), so that the training's serial
-/// steps do not share the cores with rayon's workers.
+/// Trains each network for two epochs of `images` synthetic images in minibatches of
+/// `batch_size` and reports images per second over the second, as the peer script times
+/// its epoch after an untimed one. It runs on a rayon pool of its own, as DAgger's
+/// retraining does (`threads::on_every_core`), so that the training's serial steps do not
+/// share the cores with rayon's workers.
 pub fn bench_training(images: usize, batch_size: usize) -> Result<TrainingThroughput, TrainError> {
     crate::threads::on_every_core(|| train_each(images, batch_size))
 }
@@ -211,27 +212,39 @@ fn train_each(images: usize, batch_size: usize) -> Result<TrainingThroughput, Tr
         .collect();
     let yaw: Vec<f32> = (0..images).map(|i| (i % 17) as f32 * 5.0 - 40.0).collect();
     let cfg = TrainConfig {
-        epochs: 1,
+        epochs: 2,
         batch_size,
         holdout_fraction: 0.0,
         ..TrainConfig::default()
     };
-    let rate = |start: Instant| images as f64 / start.elapsed().as_secs_f64();
+    // Images per second over the timed (last) epoch.
+    let rate = |losses: &[EpochLoss]| {
+        let seconds = losses.last().map_or(f64::NAN, |l| l.seconds);
+        images as f64 / seconds
+    };
     let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
-    let start = Instant::now();
-    train_vae(&mut vae, &frames, &cfg, &mut |_| {}, &mut |_, _, _| Ok(()))?;
-    let vae_images_per_s = rate(start);
+    let vae_images_per_s = rate(&train_vae(
+        &mut vae,
+        &frames,
+        &cfg,
+        &mut |_| {},
+        &mut |_, _, _| Ok(()),
+    )?);
     let mut resnet = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
-    let start = Instant::now();
-    train_e2e(&mut resnet, &frames, &yaw, &cfg, &mut |_| {})?;
-    let e2e_images_per_s = rate(start);
+    let e2e_images_per_s = rate(&train_e2e(&mut resnet, &frames, &yaw, &cfg, &mut |_| {})?);
     let mut head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 0)?;
-    let start = Instant::now();
-    train_head(&mut head, &vae, &frames, &yaw, &cfg, &mut |_| {})?;
+    let head_images_per_s = rate(&train_head(
+        &mut head,
+        &vae,
+        &frames,
+        &yaw,
+        &cfg,
+        &mut |_| {},
+    )?);
     Ok(TrainingThroughput {
         vae_images_per_s,
         e2e_images_per_s,
-        head_images_per_s: rate(start),
+        head_images_per_s,
     })
 }
 

@@ -118,7 +118,8 @@ pub struct ControllersArgs {
     /// Commands to time per controller and thread setting (after a warm-up).
     #[arg(long, default_value_t = 200)]
     iterations: usize,
-    /// Images per training-throughput run (one epoch at batch 64, all threads; 0: skip).
+    /// Images per training-throughput run (two epochs at batch 64 on all threads, the second
+    /// timed; 0: skip).
     #[arg(long, default_value_t = 640)]
     train_images: usize,
     /// Also time the same β-VAE's training in PyTorch with this Python (it needs `torch`;
@@ -397,7 +398,7 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
     println!("bench controllers on {}", b.cpu);
     if let Some(t) = &b.training {
         println!(
-            "training (batch 64, all threads): vae {:.0}, e2e {:.0}, head {:.0} images/s",
+            "training (batch 64, all threads, the second of two epochs): vae {:.0}, e2e {:.0}, head {:.0} images/s",
             t.vae_images_per_s, t.e2e_images_per_s, t.head_images_per_s
         );
         if let Some(p) = &b.peer_training {
