@@ -129,6 +129,32 @@ pub struct PeerTraining {
     pub images_per_s: f64,
 }
 
+/// One round of the comparison: rivernav's β-VAE training and the peer's, one after the
+/// other.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PeerRound {
+    /// rivernav's images per second (`TrainingThroughput::vae_images_per_s`).
+    pub rivernav_images_per_s: f64,
+    /// The peer's.
+    pub peer_images_per_s: f64,
+    /// Whether the peer ran first in this round.
+    pub peer_first: bool,
+}
+
+/// rivernav's β-VAE training against the peer's in rounds, the order swapped every other
+/// round, so that a shared host's drift falls on both alike.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PeerComparison {
+    /// The peer's framework and version, as its script reports them.
+    pub framework: String,
+    /// Threads each was given.
+    pub threads: usize,
+    /// The rounds in order.
+    pub rounds: Vec<PeerRound>,
+    /// The median over the rounds of rivernav's rate over the peer's.
+    pub median_ratio: f64,
+}
+
 /// Why the peer's training could not be measured.
 #[derive(Debug, thiserror::Error)]
 pub enum PeerError {
@@ -193,6 +219,87 @@ pub fn bench_peer_training(python: &str, images: usize) -> Result<PeerTraining, 
     }
 }
 
+/// `rounds` rounds (at least one) of rivernav's β-VAE training on `images` synthetic
+/// images beside the peer's (`bench_peer_training` with `python`), rivernav first in the
+/// first round and the order swapped in each next.
+pub fn compare_with_peer(
+    python: &str,
+    images: usize,
+    rounds: usize,
+) -> Result<PeerComparison, ControllersBenchError> {
+    let frames = training_frames(images);
+    let ours = || crate::threads::on_every_core(|| vae_images_per_s(&frames, 64));
+    let (mut framework, mut threads) = (String::new(), 0);
+    let mut done = Vec::new();
+    for round in 0..rounds.max(1) {
+        let peer_first = round % 2 == 1;
+        let (rivernav, peer) = if peer_first {
+            let peer = bench_peer_training(python, images)?;
+            (ours()?, peer)
+        } else {
+            let rivernav = ours()?;
+            (rivernav, bench_peer_training(python, images)?)
+        };
+        (framework, threads) = (peer.framework, peer.threads);
+        done.push(PeerRound {
+            rivernav_images_per_s: rivernav,
+            peer_images_per_s: peer.images_per_s,
+            peer_first,
+        });
+    }
+    let mut ratios: Vec<f64> = done
+        .iter()
+        .map(|r| r.rivernav_images_per_s / r.peer_images_per_s)
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let mid = ratios.len() / 2;
+    let median_ratio = if ratios.len() % 2 == 1 {
+        ratios[mid]
+    } else {
+        (ratios[mid - 1] + ratios[mid]) / 2.0
+    };
+    Ok(PeerComparison {
+        framework,
+        threads,
+        rounds: done,
+        median_ratio,
+    })
+}
+
+/// `images` training images: the synthetic frames at the networks' input size, in turn.
+fn training_frames(images: usize) -> Vec<Frame> {
+    synthetic_frames()
+        .iter()
+        .map(input_frame)
+        .cycle()
+        .take(images)
+        .collect()
+}
+
+/// The epochs every network trains in the bench: two, the second timed.
+fn bench_config(batch_size: usize) -> TrainConfig {
+    TrainConfig {
+        epochs: 2,
+        batch_size,
+        holdout_fraction: 0.0,
+        ..TrainConfig::default()
+    }
+}
+
+/// Images per second over the timed (last) epoch of `losses`, `images` an epoch.
+fn rate(images: usize, losses: &[EpochLoss]) -> f64 {
+    let seconds = losses.last().map_or(f64::NAN, |l| l.seconds);
+    images as f64 / seconds
+}
+
+/// A fresh β-VAE trained on `frames` as the bench trains it: images per second.
+fn vae_images_per_s(frames: &[Frame], batch_size: usize) -> Result<f64, TrainError> {
+    let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
+    let cfg = bench_config(batch_size);
+    let losses = train_vae(&mut vae, frames, &cfg, &mut |_| {}, &mut |_, _, _| Ok(()))?;
+    Ok(rate(frames.len(), &losses))
+}
+
 /// Trains each network for two epochs of `images` synthetic images in minibatches of
 /// `batch_size` and reports images per second over the second, as the peer script times
 /// its epoch after an untimed one. It runs on a rayon pool of its own, as DAgger's
@@ -204,43 +311,24 @@ pub fn bench_training(images: usize, batch_size: usize) -> Result<TrainingThroug
 
 /// `bench_training` on the current rayon pool.
 fn train_each(images: usize, batch_size: usize) -> Result<TrainingThroughput, TrainError> {
-    let frames: Vec<Frame> = synthetic_frames()
-        .iter()
-        .map(input_frame)
-        .cycle()
-        .take(images)
-        .collect();
+    let frames = training_frames(images);
     let yaw: Vec<f32> = (0..images).map(|i| (i % 17) as f32 * 5.0 - 40.0).collect();
-    let cfg = TrainConfig {
-        epochs: 2,
-        batch_size,
-        holdout_fraction: 0.0,
-        ..TrainConfig::default()
-    };
-    // Images per second over the timed (last) epoch.
-    let rate = |losses: &[EpochLoss]| {
-        let seconds = losses.last().map_or(f64::NAN, |l| l.seconds);
-        images as f64 / seconds
-    };
+    let cfg = bench_config(batch_size);
     let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
-    let vae_images_per_s = rate(&train_vae(
-        &mut vae,
-        &frames,
-        &cfg,
-        &mut |_| {},
-        &mut |_, _, _| Ok(()),
-    )?);
+    let vae_images_per_s = rate(
+        images,
+        &train_vae(&mut vae, &frames, &cfg, &mut |_| {}, &mut |_, _, _| Ok(()))?,
+    );
     let mut resnet = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
-    let e2e_images_per_s = rate(&train_e2e(&mut resnet, &frames, &yaw, &cfg, &mut |_| {})?);
+    let e2e_images_per_s = rate(
+        images,
+        &train_e2e(&mut resnet, &frames, &yaw, &cfg, &mut |_| {})?,
+    );
     let mut head = Model::<MlpHead>::new(&MlpHeadConfig::paper(), 0)?;
-    let head_images_per_s = rate(&train_head(
-        &mut head,
-        &vae,
-        &frames,
-        &yaw,
-        &cfg,
-        &mut |_| {},
-    )?);
+    let head_images_per_s = rate(
+        images,
+        &train_head(&mut head, &vae, &frames, &yaw, &cfg, &mut |_| {})?,
+    );
     Ok(TrainingThroughput {
         vae_images_per_s,
         e2e_images_per_s,
@@ -295,9 +383,9 @@ pub struct ControllersBench {
     pub onnx_runtime: [String; 2],
     /// Training throughput (none when skipped).
     pub training: Option<TrainingThroughput>,
-    /// The peer framework's β-VAE training on as many images, run after rivernav's (none
-    /// unless asked for).
-    pub peer_training: Option<PeerTraining>,
+    /// The peer framework's β-VAE training on as many images, in rounds beside rivernav's
+    /// (none unless asked for).
+    pub peer: Option<PeerComparison>,
     /// The CPU.
     pub cpu: Cpu,
 }
@@ -329,12 +417,12 @@ impl From<ControllerError> for ControllersBenchError {
 }
 
 /// Times each shipped controller `iterations` times per thread setting on synthetic
-/// frames, and training on `train_images` images (0: skip), also with the peer framework
-/// when `peer_python` names its interpreter.
+/// frames, and training on `train_images` images (0: skip), also against the peer framework
+/// in `peer_rounds` rounds when `peer_python` names its interpreter.
 pub fn bench_controllers(
     iterations: usize,
     train_images: usize,
-    peer_python: Option<&str>,
+    (peer_python, peer_rounds): (Option<&str>, usize),
 ) -> Result<ControllersBench, ControllersBenchError> {
     let frames = synthetic_frames();
     let small: Vec<Frame> = frames.iter().map(input_frame).collect();
@@ -402,9 +490,9 @@ pub fn bench_controllers(
         training: (train_images > 0)
             .then(|| bench_training(train_images, 64))
             .transpose()?,
-        peer_training: peer_python
+        peer: peer_python
             .filter(|_| train_images > 0)
-            .map(|python| bench_peer_training(python, train_images))
+            .map(|python| compare_with_peer(python, train_images, peer_rounds))
             .transpose()?,
         cpu: Cpu::here(),
     })

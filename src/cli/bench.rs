@@ -126,6 +126,10 @@ pub struct ControllersArgs {
     /// `tools/vae_training_peer.py`), on as many images and threads.
     #[arg(long, value_name = "PYTHON")]
     peer_python: Option<String>,
+    /// Rounds of rivernav's β-VAE training against the peer's, the order swapped every
+    /// other round; the median of their ratios is reported.
+    #[arg(long, default_value_t = 1)]
+    peer_rounds: usize,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -390,7 +394,11 @@ fn record(a: &RecordArgs) -> anyhow::Result<()> {
 
 /// `bench controllers`.
 fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
-    let b = bench_controllers(a.iterations, a.train_images, a.peer_python.as_deref())?;
+    let b = bench_controllers(
+        a.iterations,
+        a.train_images,
+        (a.peer_python.as_deref(), a.peer_rounds),
+    )?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&b)?);
         return Ok(());
@@ -401,13 +409,26 @@ fn controllers(a: &ControllersArgs) -> anyhow::Result<()> {
             "training (batch 64, all threads, the second of two epochs): vae {:.0}, e2e {:.0}, head {:.0} images/s",
             t.vae_images_per_s, t.e2e_images_per_s, t.head_images_per_s
         );
-        if let Some(p) = &b.peer_training {
+        if let Some(p) = &b.peer {
+            for r in &p.rounds {
+                println!(
+                    "  {} the same β-VAE in {} ({} threads): rivernav {:.0}, peer {:.0} images/s, {:.2}×",
+                    if r.peer_first {
+                        "peer first: "
+                    } else {
+                        "peer second:"
+                    },
+                    p.framework,
+                    p.threads,
+                    r.rivernav_images_per_s,
+                    r.peer_images_per_s,
+                    r.rivernav_images_per_s / r.peer_images_per_s
+                );
+            }
             println!(
-                "  the same β-VAE in {} ({} threads): {:.0} images/s; rivernav is {:.2}× it",
-                p.framework,
-                p.threads,
-                p.images_per_s,
-                t.vae_images_per_s / p.images_per_s
+                "  rivernav is {:.2}× the peer (median of {} rounds)",
+                p.median_ratio,
+                p.rounds.len()
             );
         }
     }
