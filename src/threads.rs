@@ -34,8 +34,8 @@ const CANDLE_SPIN_LIMIT: &str = "200";
 /// instead of spinning 25,000 times (candle's default, about a millisecond) on a core
 /// that rayon's threads are working on: between the ops of a training step they took a
 /// share of both cores. On 2 cores the β-VAE then trained about 1.1× and the ResNet-8
-/// 1.2× as fast (medians of interleaved runs of `bench controllers`, docs/performance.md). Nothing changes where the variable
-/// is set already.
+/// 1.2× as fast (medians of interleaved runs of `bench controllers`,
+/// docs/performance.md). Nothing changes where the variable is set already.
 ///
 /// # Safety
 /// It changes the process environment, so no other thread may be running: call it first

@@ -228,7 +228,7 @@ pub fn compare_with_peer(
     rounds: usize,
 ) -> Result<PeerComparison, ControllersBenchError> {
     let frames = training_frames(images);
-    let ours = || crate::threads::on_every_core(|| vae_images_per_s(&frames, 64));
+    let ours = || crate::threads::on_every_core(|| trained_vae(&frames, 64).map(|(_, rate)| rate));
     let (mut framework, mut threads) = (String::new(), 0);
     let mut done = Vec::new();
     for round in 0..rounds.max(1) {
@@ -247,17 +247,11 @@ pub fn compare_with_peer(
             peer_first,
         });
     }
-    let mut ratios: Vec<f64> = done
-        .iter()
-        .map(|r| r.rivernav_images_per_s / r.peer_images_per_s)
-        .collect();
-    ratios.sort_by(f64::total_cmp);
-    let mid = ratios.len() / 2;
-    let median_ratio = if ratios.len() % 2 == 1 {
-        ratios[mid]
-    } else {
-        (ratios[mid - 1] + ratios[mid]) / 2.0
-    };
+    let median_ratio = super::median(
+        done.iter()
+            .map(|r| r.rivernav_images_per_s / r.peer_images_per_s)
+            .collect(),
+    );
     Ok(PeerComparison {
         framework,
         threads,
@@ -292,12 +286,12 @@ fn rate(images: usize, losses: &[EpochLoss]) -> f64 {
     images as f64 / seconds
 }
 
-/// A fresh β-VAE trained on `frames` as the bench trains it: images per second.
-fn vae_images_per_s(frames: &[Frame], batch_size: usize) -> Result<f64, TrainError> {
+/// A fresh β-VAE trained on `frames` as the bench trains it, and its images per second.
+fn trained_vae(frames: &[Frame], batch_size: usize) -> Result<(Model<BetaVae>, f64), TrainError> {
     let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
     let cfg = bench_config(batch_size);
     let losses = train_vae(&mut vae, frames, &cfg, &mut |_| {}, &mut |_, _, _| Ok(()))?;
-    Ok(rate(frames.len(), &losses))
+    Ok((vae, rate(frames.len(), &losses)))
 }
 
 /// Trains each network for two epochs of `images` synthetic images in minibatches of
@@ -314,11 +308,7 @@ fn train_each(images: usize, batch_size: usize) -> Result<TrainingThroughput, Tr
     let frames = training_frames(images);
     let yaw: Vec<f32> = (0..images).map(|i| (i % 17) as f32 * 5.0 - 40.0).collect();
     let cfg = bench_config(batch_size);
-    let mut vae = Model::<BetaVae>::new(&VaeConfig::paper(), 0)?;
-    let vae_images_per_s = rate(
-        images,
-        &train_vae(&mut vae, &frames, &cfg, &mut |_| {}, &mut |_, _, _| Ok(()))?,
-    );
+    let (vae, vae_images_per_s) = trained_vae(&frames, batch_size)?;
     let mut resnet = Model::<ResNet8>::new(&ResNet8Config::dronet(), 0)?;
     let e2e_images_per_s = rate(
         images,

@@ -10,8 +10,8 @@
 //! weight, stride and padding, so each op's input gradient is the other op, and both
 //! weight gradients are one product (`weight_grad`); a transposed convolution's two
 //! gradients share the patch matrices of its output gradient. Layers with few positions
-//! take several images into one product. Weight gradients are summed over fixed groups of images and
-//! then in order, so they do not depend on the number of threads.
+//! take several images into one product. Weight gradients are summed over fixed groups of
+//! images and then in order, so they do not depend on the number of threads.
 
 use candle_core::backend::BackendStorage;
 use candle_core::{
